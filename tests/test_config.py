@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 from stst.config import build, config_from_dict, load_config, run_config
 from stst.control import PAPER_PID_GAINS, TABLE1_GAINS, PIDController, TVCController
+from stst.envelope import PAPER_TABLE_LIMITS
 from stst.errors import ParameterError, StabilityError
 from stst.hybrid import HybridTest
 from stst.motions import integrate, synthetic_motion
@@ -25,7 +27,7 @@ BASE = {
     "test": {"kind": "stst", "dt_s": 1 / 256, "fs_hz": 2048.0, "duration_s": 2.0, "seed": 3},
     "structure": {"preset": "paper-frame"},
     "specimen": {"model": "rigid-mass", "mass_kg": 20.0},
-    "table": {"kind": "paper", "payload_kg": 500.0},
+    "table": {"kind": "paper", "limits": {"payload_kg": 500.0}},
     "controller": {"kind": "tvc", "gains": "table1"},
     "motion": {"synthetic": True, "pga_m_s2": 0.35},
 }
@@ -113,10 +115,9 @@ def test_stst_config_equals_hand_built_test():
     hand = HybridTest(
         paper_frame(),
         paper_measurement_table(LinearTLD(paper_tank())),
-        paper_table(),
+        paper_table(limits=replace(PAPER_TABLE_LIMITS, payload_kg=500.0)),
         TVCController(TABLE1_GAINS, fs=2048.0),
         dt=1 / 256,
-        payload_kg=500.0,
     ).run(ground_of(), duration=2.0)
     assert_same_signals(result, hand)
     assert result.config["run"] == hand.config
@@ -141,7 +142,7 @@ def test_stt_config_equals_hand_built_test():
         ("test", {"kind": "stt", "duration_s": 2.0, "seed": 3}),
         ("specimen", {"model": "linear-tld", "units_on_table": 24, "n_modes": 3}),
         ("motion.pga_m_s2", 0.7),
-        ("table.payload_kg", 5000.0),
+        ("table.limits.payload_kg", 5000.0),
     )
     result = run_config(config_from_dict(data))
     whole = structure_with_tld(paper_frame(), LinearTLD(paper_tank(), n_modes=3), 24)
@@ -263,12 +264,12 @@ BAD = {
     "specimen heavier than the payload": (
         [("specimen.mass_kg", 600.0)],
         ParameterError,
-        "specimen: expected a specimen of at most 500 kg (table.payload_kg), got 600 kg",
+        "specimen: expected a specimen of at most 500 kg (table.limits.payload_kg), got 600 kg",
     ),
     "whole structure heavier than the payload": (
         [("test", {"kind": "stt"}), ("specimen", {"model": "linear-tld", "units_on_table": 24})],
         ParameterError,
-        "structure: expected a whole structure (frame and tanks) of at most 500 kg (table.payload_kg), got 1164.9",
+        "structure: expected a whole structure (frame and tanks) of at most 500 kg (table.limits.payload_kg), got 1164.9",
     ),
     "string for dt_s": (
         [("test.dt_s", "0.0039")],
@@ -421,3 +422,35 @@ def test_pid_with_velocity_feedforward_preset_and_inline(tmp_path):
         config_from_dict({**base, "controller": {"kind": "pid", "gains": {"kp": 0.5, "kvff": 0.02}}})
     )
     assert inline.controller.gains.kvff == 0.02
+
+
+def test_table_limits_default_to_the_paper_preset_and_can_be_changed_or_switched_off():
+    # the preset itself, key by key overridable, or no interlock at all
+    assert build(config_from_dict(with_changes(("table.limits", None)))).table.limits == PAPER_TABLE_LIMITS
+    changed = build(config_from_dict(with_changes(("table.limits", {"stroke_m": 0.1})))).table.limits
+    assert changed == replace(PAPER_TABLE_LIMITS, stroke_m=0.1)
+    assert build(config_from_dict(with_changes(("table.limits", {"enabled": False})))).table.limits is None
+    ideal = with_changes(("table", {"kind": "ideal", "limits": {"stroke_m": 0.1}}))
+    assert build(config_from_dict(ideal)).table.limits.to_dict()["stroke_m"] == 0.1
+    assert build(config_from_dict(with_changes(("table", {"kind": "ideal"})))).table.limits is None
+
+
+@pytest.mark.parametrize(
+    "limits, message",
+    [
+        ({"enabled": False, "stroke_m": 0.1}, "table.limits.stroke_m: expected no 'stroke_m' with enabled = false"),
+        ({"stroke": 0.1}, "table.limits.stroke: expected a key of [table.limits]"),
+        ({"valve_v": 0.0}, "table.limits.valve_v: expected a number > 0 [V], got 0.0"),
+        ({"ramp_deceleration_m_s2": 20.0}, "table.limits.ramp_deceleration_m_s2: expected at most the acceleration"),
+    ],
+)
+def test_bad_table_limits_are_refused(limits, message):
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        build(config_from_dict(with_changes(("table.limits", limits))))
+
+
+def test_an_aborted_run_says_so_in_its_summary_and_quotes_no_tracking():
+    data = with_changes(("table.limits", {"stroke_m": 0.002}), ("motion.pga_m_s2", 1.0))
+    summary = run_config(config_from_dict(data)).summary
+    assert summary["status"] == "aborted" and summary["abort"]["limit"] == "stroke"
+    assert summary["tracking_d_correlation_pct"] is None and summary["peak_table_displacement_m"] > 0.002

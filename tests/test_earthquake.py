@@ -7,6 +7,7 @@ correlation 97.39 % and 92.03 %); the issue's criteria (≥ 90 %, ≥ 99 %, ≥ 
 
 import pytest
 
+from stst.envelope import LIMIT_NAMES, PAPER_TABLE_LIMITS
 from stst.experiments.earthquake import paper_motions, table3, table4
 
 pytestmark = pytest.mark.filterwarnings("ignore::stst.specimens.ModelValidityWarning")
@@ -31,11 +32,26 @@ def rows4(motions):
     return {(r["earthquake"], r["compensation"], r["response"]): r for r in rows}
 
 
-def test_table3_tvcm_vpf_tracks_acceleration_better_than_pid(rows3):
-    tvc = rows3[("tvcm-vpf", "none", "acceleration")]["correlation_pct"]
-    pid = rows3[("pid", "none", "acceleration")]["correlation_pct"]
-    assert tvc >= 90.0 and tvc > pid
+def test_table3_tvcm_vpf_tracks_acceleration(rows3):
+    assert rows3[("tvcm-vpf", "none", "acceleration")]["correlation_pct"] >= 90.0
     assert rows3[("tvcm-vpf", "none", "displacement")]["correlation_pct"] >= 99.0
+
+
+def test_table3_sine_calibrated_pid_stst_is_stopped_by_the_interlock(rows3):
+    # the loop grows at +0.39 /s (stst.stability, the closing note of the stability map): a real table
+    # trips; the row then has no metrics, only the trip
+    for response in ("displacement", "acceleration"):
+        row = rows3[("pid", "none", response)]
+        assert row["status"] == "aborted" and row["correlation_pct"] is None
+        assert row["abort"]["limit"] in LIMIT_NAMES and 0.0 < row["abort"]["time_s"] < DURATION_S
+
+
+def test_no_ok_row_leaves_the_stroke(rows3, rows4):
+    for row in [*rows3.values(), *rows4.values()]:
+        assert row["status"] in ("ok", "aborted", "diverged")
+        if row["status"] == "ok":
+            assert row["peak_table_displacement_m"] <= PAPER_TABLE_LIMITS.stroke_m
+            assert row["correlation_pct"] is not None
 
 
 def test_table3_pid_with_velocity_feedforward_tracks_displacement(rows3):
@@ -44,11 +60,13 @@ def test_table3_pid_with_velocity_feedforward_tracks_displacement(rows3):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the PID calibrated on the sine tests lags 48 ms at 2 Hz and cannot follow the frame's 2.85 Hz "
-    "response (69 % here); the paper's 98.62 % implies a PID with velocity feedforward (pid-vff)",
+    reason="the PID calibrated on the sine tests lags 48 ms at 2 Hz; with it the STST loop is unstable and the "
+    "interlock aborts the test (valve limit at about 9 s); the paper's 98.62 % implies a PID with velocity "
+    "feedforward (pid-vff)",
 )
 def test_table3_sine_calibrated_pid_tracks_displacement_to_99(rows3):
-    assert rows3[("pid", "none", "displacement")]["correlation_pct"] >= 99.0
+    row = rows3[("pid", "none", "displacement")]
+    assert row["status"] == "ok" and row["correlation_pct"] >= 99.0
 
 
 @pytest.mark.parametrize("quake", ["el_centro", "taft"])

@@ -48,7 +48,8 @@ def test_pid_loop_growth_rate_matches_the_simulated_test():
         * FS
     )
     assert rate > 0.3
-    assert simulated_growth_rate(paper_table(), make_controller(PAPER_PID_GAINS, FS)) == pytest.approx(
+    # the interlock would stop the growing test: switched off to watch the linear loop grow
+    assert simulated_growth_rate(paper_table(limits=None), make_controller(PAPER_PID_GAINS, FS)) == pytest.approx(
         rate, rel=0.02
     )
 

@@ -49,11 +49,16 @@ Schema (``docs/config.md`` lists every key with its type, unit and default)::
 
     [table]
     kind = "paper"           # "paper" (calibrated plant), "ideal" (stst only), "custom"
-    payload_kg = 5000.0      # optional: a heavier specimen (whole structure in an STT) is refused
     # custom: kv_mm_s_v, omega0_rad_s, xi0
     # paper / custom: valve_time_constant_s, delay_samples, command_limit_v,
     #   command_resolution_v, velocity_limit_m_s, stroke_limit_m, table_mass_kg
     # ideal: derivatives = "commanded" | "differenced"
+
+    [table.limits]           # the interlock's envelope: the paper table's by default, none for the others
+    enabled = true           # false: no interlock (the run goes on whatever the table does)
+    stroke_m = 0.25          # each key overrides the preset: stroke_m, velocity_m_s, acceleration_m_s2,
+    payload_kg = 10000.0     #   valve_v, payload_kg (a heavier specimen / whole structure is refused),
+                             #   ramp_deceleration_m_s2, settle_s (the ramp to rest after a trip)
 
     [controller]             # required for a paper / custom table; validated but unused by an ideal one
     kind = "tvc"             # "tvc" or "pid"
@@ -75,7 +80,7 @@ multiple of 1/fs (:func:`~stst.profiles.samples_per_step`) and below the CDM
 limit 2/ω_max (:class:`~stst.errors.StabilityError` from
 :class:`~stst.integrators.CentralDifference`, both numbers named); the record
 file exists; the duration fits the record; the specimen (the whole structure in
-an STT) is not heavier than ``table.payload_kg``; the controller gains give a
+an STT) is not heavier than ``table.limits.payload_kg``; the controller gains give a
 stable sampled loop (:func:`~stst.control.check_closed_loop_stability`).
 
 Examples
@@ -445,6 +450,38 @@ def _specimen_section(data: Any, kind: str) -> dict:
     return s.out
 
 
+LIMIT_KEYS = (
+    "stroke_m",
+    "velocity_m_s",
+    "acceleration_m_s2",
+    "valve_v",
+    "payload_kg",
+    "ramp_deceleration_m_s2",
+    "settle_s",
+)
+"""``[table.limits]``: the envelope (:class:`~stst.envelope.TableLimits`), plus ``enabled``."""
+
+
+def _limits_section(data: Any, table_kind: str) -> dict | None:
+    s = _Section(data, "table.limits")
+    s.allow(("enabled",) + LIMIT_KEYS)
+    if not s.boolean("enabled", True):
+        for name in LIMIT_KEYS:
+            s.refuse(name, "with enabled = false")
+        return None
+    if table_kind == "paper":  # the preset's envelope, key by key overridable
+        from stst.envelope import PAPER_TABLE_LIMITS
+
+        defaults = PAPER_TABLE_LIMITS.to_dict()
+    else:
+        defaults = {"ramp_deceleration_m_s2": 2.0, "settle_s": 0.25}
+    units = ("[m]", "[m/s]", "[m/s2]", "[V]", "[kg]", "[m/s2]", "[s]")
+    for name, what in zip(LIMIT_KEYS, units, strict=True):
+        s.number(name, defaults.get(name), strict=name != "settle_s", what=what)
+    s.out.pop("enabled")
+    return s.out
+
+
 def _table_section(data: Any, kind: str) -> dict:
     s = _Section(data, "table")
     table_kind = s.choice("kind", TABLE_KINDS, required=True)
@@ -453,11 +490,11 @@ def _table_section(data: Any, kind: str) -> dict:
             "table.kind", "'paper' or 'custom' for kind 'stt' (an STT needs a servo table)", table_kind
         )
     if table_kind == "ideal":
-        s.allow(("kind", "payload_kg", "derivatives"), " for kind 'ideal'")
+        s.allow(("kind", "limits", "derivatives"), " for kind 'ideal'")
         s.choice("derivatives", ("commanded", "differenced"), "commanded")
     else:
         plant = ("kv_mm_s_v", "omega0_rad_s", "xi0") if table_kind == "custom" else ()
-        s.allow(("kind", "payload_kg") + plant + TABLE_OPTIONS, f" for kind {table_kind!r}")
+        s.allow(("kind", "limits") + plant + TABLE_OPTIONS, f" for kind {table_kind!r}")
         if table_kind == "custom":
             s.number("kv_mm_s_v", required=True, what="[(mm/s)/V]")
             s.number("omega0_rad_s", required=True, what="[rad/s]")
@@ -469,7 +506,8 @@ def _table_section(data: Any, kind: str) -> dict:
         s.number("velocity_limit_m_s", what="[m/s]")
         s.number("stroke_limit_m", what="[m]")
         s.number("table_mass_kg", what="[kg]")
-    s.number("payload_kg", what="[kg]")
+    if table_kind == "paper" or s.has("limits"):
+        s.out["limits"] = _limits_section(s.data.get("limits"), table_kind)
     return s.out
 
 
@@ -855,12 +893,18 @@ def _specimen(c: dict, seed: int):
 
 
 def _table(c: dict, fs: float):
+    from stst.envelope import TableLimits
     from stst.ideal_table import IdealTable
     from stst.table import PAPER_PLANT, PlantParameters, ShakingTable
 
+    limits = c.get("limits")
+    if limits is not None:
+        with _at("table.limits", {k: f"table.limits.{k}" for k in LIMIT_KEYS}):
+            limits = TableLimits(**limits)
     if c["kind"] == "ideal":
-        return IdealTable(fs, derivatives=c["derivatives"])
+        return IdealTable(fs, derivatives=c["derivatives"], limits=limits)
     options = {k: c[k] for k in TABLE_OPTIONS if k in c}
+    options["limits"] = limits
     names = {k: f"table.{k}" for k in TABLE_OPTIONS}
     names.update(
         {"kv": "table.kv_mm_s_v", "omega0": "table.omega0_rad_s", "xi0": "table.xi0", "fs": "test.fs_hz"}
@@ -931,11 +975,11 @@ def _motion(c: dict, test: dict):
 
 
 def _payload(c: dict, mass: float, name: str, what: str) -> None:
-    payload = c.get("payload_kg")
+    payload = (c.get("limits") or {}).get("payload_kg")
     if payload is not None and mass > payload:
         raise ParameterError(
             name,
-            f"{what} of at most {payload:g} kg (table.payload_kg)",
+            f"{what} of at most {payload:g} kg (table.limits.payload_kg)",
             Described(f"{mass:g} kg"),
         )
 
@@ -1002,7 +1046,6 @@ def build(config: TestConfig) -> ConfiguredTest:
             profile=test["profile"],
             latency_samples=test["latency_samples"],
             lead_s=test["lead_s"],
-            payload_kg=c["table"].get("payload_kg"),
             allow_unstable=True,  # the loop was checked above, under its dotted key
         )
     return ConfiguredTest(config, frame, frame, specimen, table, controller, motion, ground, duration, hybrid)
@@ -1025,14 +1068,18 @@ def _summary(test: ConfiguredTest, result) -> dict[str, Any]:
         "peak_table_d_m": float(np.max(np.abs(fast["table_d"]))),
         "peak_table_a_m_s2": float(np.max(np.abs(fast["table_a"]))),
         "motion_pga_m_s2": test.motion.pga,
+        **result.summary,  # status, abort, peak_table_displacement_m from the loop
     }
+    ok = result.summary["status"] == "ok"
     for short, channel in (("d", "d"), ("a", "a")):
         r, y = fast[f"{ref}_{channel}"], fast[f"table_{channel}"]
         try:
+            if not ok:  # an aborted or diverged test has no tracking to quote
+                raise ParameterError("status", "ok", result.summary["status"])
             summary[f"tracking_{short}_amplitude_deviation_pct"] = amplitude_deviation(r, y)
             summary[f"tracking_{short}_correlation_pct"] = correlation(r, y)
             summary[f"tracking_{short}_nrmse_pct"] = normalised_rms_error(r, y)
-        except ParameterError:  # a reference that is identically zero: no tracking to measure
+        except ParameterError:  # not ok, or a reference that is identically zero: no tracking to measure
             summary[f"tracking_{short}_amplitude_deviation_pct"] = None
             summary[f"tracking_{short}_correlation_pct"] = None
             summary[f"tracking_{short}_nrmse_pct"] = None

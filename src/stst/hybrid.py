@@ -19,6 +19,16 @@ state at each sample: at the samples τ = Δt/n … Δt of interval i (so the fo
 at t_{i+1} is measured at the end of the interval's trajectory). A computation
 latency of L samples delays the whole command stream by L samples.
 
+Interlock: when the table carries an envelope (:class:`~stst.envelope.TableLimits`,
+on by default for :func:`~stst.table.paper_table`), every measured sample and
+valve drive is checked. On the first one outside, the test stops as a
+controller would stop it: the numerical substructure is no longer integrated,
+the command is ramped from its last value to rest
+(:func:`~stst.envelope.ramp_to_rest`), the specimen keeps responding to the
+table, and the result ends when the table is at rest, with
+``summary["status"] == "aborted"`` and the trip in ``summary["abort"]``. A
+non-finite signal ends the run at once with status ``"diverged"``.
+
 Examples
 --------
 >>> from stst.structure import paper_frame
@@ -33,12 +43,13 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
 
 import numpy as np
 
-from stst.control import check_closed_loop_stability
+from stst.envelope import Trip, follow_ramp, padded_rows, ramp_to_rest, run_status
 from stst.errors import Described, ParameterError, check_choice, check_nonnegative
 from stst.ideal_table import IdealTable
 from stst.integrators import CentralDifference
@@ -47,7 +58,7 @@ from stst.profiles import PROFILES, profile_at, samples_per_step
 from stst.results import Result, SignalGroup, kinematic_signals
 from stst.specimens import Scaled, Specimen
 from stst.structure import Structure
-from stst.table import check_carried_mass
+from stst.table import check_carried_mass, check_payload
 
 __all__ = ["HybridTest", "physical_forces"]
 
@@ -81,11 +92,13 @@ class HybridTest:
         parabola of Eq. 5 and its velocity, Eq. 9) and the ground motion at
         t + ``lead_s``. 0 (default) for none; the recorded ``target_*`` signals
         are always the uncompensated trajectory.
-    payload_kg : float, optional
-        Mass the table can carry; a heavier specimen is refused.
     allow_unstable : bool
         Run even if the analysis calls the table's control loop unstable
-        (refused by default with a :class:`~stst.errors.StabilityError`).
+        (refused by default with a :class:`~stst.errors.StabilityError`). A
+        controller at another rate than the table is refused regardless.
+
+    A specimen heavier than the table's payload (``table.limits.payload_kg``)
+    is refused.
 
     Examples
     --------
@@ -108,7 +121,6 @@ class HybridTest:
         profile: str = "quadratic",
         latency_samples: int = 0,
         lead_s: float = 0.0,
-        payload_kg: float | None = None,
         allow_unstable: bool = False,
     ):
         if not isinstance(structure, Structure):
@@ -143,15 +155,14 @@ class HybridTest:
             raise ParameterError("latency_samples", "an integer >= 0", latency_samples)
         self.latency_samples = int(latency_samples)
         self.lead_s = check_nonnegative("lead_s", lead_s)
-        if payload_kg is not None and specimen.mass > check_nonnegative("payload_kg", payload_kg):
-            raise ParameterError(
-                "specimen",
-                f"a specimen of at most {payload_kg:g} kg (the table's payload)",
-                Described(f"{specimen.mass:g} kg"),
-            )
+        check_payload(table, specimen.mass, "specimen")
         check_carried_mass(table, specimen.mass)
-        if not self.ideal and not allow_unstable:
-            check_closed_loop_stability(table, controller)
+        if not self.ideal:
+            from stst.control import check_closed_loop_stability, check_same_rate
+
+            check_same_rate(table, controller)
+            if not allow_unstable:
+                check_closed_loop_stability(table, controller)
         self.integrator = CentralDifference(structure, dt)
 
     def run(
@@ -216,6 +227,11 @@ class HybridTest:
         # commanded at tau = 0 ... dt - T and reaches the next sample one period later
         offsets = np.arange(1, n + 1) / fs if self.ideal else np.arange(n) / fs
 
+        limits = getattr(table, "limits", None)
+        watched = limits is not None and limits.watched
+        trip: Trip | None = None
+        status = "ok"
+        last = total - 1  # the last recorded fast sample
         for i in range(steps + 1):
             fed_back[i] = force[i * n, 0]
             targets = cdm.step(ag_slow[i], fed_back[i])
@@ -237,12 +253,45 @@ class HybridTest:
                 else:
                     valve[j] = controller.step(cmd, meas)
                     meas = table.step(valve[j], force[i * n + k, 2])
-                self._measure(specimen, meas, i * n + k + 1, measured, true, force)
+                m = i * n + k + 1
+                self._measure(specimen, meas, m, measured, true, force)
+                if watched:
+                    trip = limits.check(meas.displacement, meas.velocity, meas.acceleration, valve[j])
+                if trip is not None or not math.isfinite(meas.true_displacement + force[m, 0]):
+                    last, status = m, "diverged" if trip is None else "aborted"
+                    break
             if progress is not None:
                 progress(i + 1, steps)
-        if not self.ideal:
+            if status != "ok":
+                break
+        if trip is not None:  # the interlock ramps the command from its last value to rest
+            trip = trip.at(last / fs)
+            ramp = ramp_to_rest(command[j, 0], command[j, 1], limits, fs)
+            size = last + ramp[0].size + 1
+            target, command, measured, true, valve, force = (
+                padded_rows(x, size) for x in (target, command, measured, true, valve, force)
+            )
+            first = last if not self.ideal else last + 1  # where the ramp's first command goes
+
+            def respond(r, cmd, u, meas):
+                command[first + r] = target[first + r] = cmd
+                valve[first + r] = u
+                self._measure(specimen, meas, last + r + 1, measured, true, force)
+                return force[last + r + 1, 2]
+
+            follow_ramp(table, controller, ramp, meas, force[last, 2], respond)
+            last = size - 1
+        elif status == "ok" and not self.ideal:
             target[-1] = target[-2]
             command[-1] = command[-2]
+        if status != "ok":
+            target, command, measured, true, valve, force = (
+                x[: last + 1] for x in (target, command, measured, true, valve, force)
+            )
+            if not self.ideal:
+                target[-1], command[-1] = target[-2], command[-2]
+            response, fed_back = response[:, : i + 1], fed_back[: i + 1]
+            ag_slow, vg_slow, dg_slow = ag_slow[: i + 1], vg_slow[: i + 1], dg_slow[: i + 1]
 
         slow: dict[str, tuple[np.ndarray, str]] = {}
         for j, label in enumerate(self.structure.labels):
@@ -275,7 +324,9 @@ class HybridTest:
                 "lead_s": self.lead_s,
                 "ideal_table": self.ideal,
                 "duration_s": steps * dt,
+                "limits": None if limits is None else limits.to_dict(),
             },
+            summary=run_status(status, trip, true[:, 0]),
         )
 
     @staticmethod

@@ -20,7 +20,8 @@ Examples
 
 from __future__ import annotations
 
-from stst.errors import check_choice, check_positive
+from stst.envelope import TableLimits
+from stst.errors import ParameterError, check_choice, check_positive
 from stst.table import TableMeasurement
 
 __all__ = ["IdealTable", "DERIVATIVES"]
@@ -37,6 +38,9 @@ class IdealTable:
         Controller rate [Hz].
     derivatives : {'commanded', 'differenced'}
         Where velocity and acceleration come from (see the module docstring).
+    limits : TableLimits or None, optional
+        An envelope for the test loops' interlock (a real table's, to see
+        whether a test would stay inside it); None (default) for none.
 
     Examples
     --------
@@ -45,10 +49,13 @@ class IdealTable:
     0.3
     """
 
-    def __init__(self, fs: float, derivatives: str = "commanded"):
+    def __init__(self, fs: float, derivatives: str = "commanded", limits: TableLimits | None = None):
         self.fs = check_positive("fs", fs)
         self.dt = 1.0 / self.fs
         self.derivatives = check_choice("derivatives", derivatives, DERIVATIVES)
+        if limits is not None and not isinstance(limits, TableLimits):
+            raise ParameterError("limits", "a stst.envelope.TableLimits or None", limits)
+        self.limits = limits
         self.reset()
 
     def reset(self) -> None:

@@ -31,11 +31,14 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
 
+from stst.control import check_same_rate
+from stst.envelope import follow_ramp, padded_rows, ramp_to_rest, run_status
 from stst.errors import Described, ParameterError
 from stst.integrators import CentralDifference
 from stst.motions import GroundKinematics
@@ -43,7 +46,7 @@ from stst.profiles import profile_at, samples_per_step
 from stst.results import Result, SignalGroup, kinematic_signals
 from stst.specimens import LinearTLD, Specimen
 from stst.structure import Structure
-from stst.table import check_carried_mass
+from stst.table import check_carried_mass, check_payload
 
 __all__ = ["structure_with_tld", "StructureSpecimen", "shaking_table_test", "coupled_simulation"]
 
@@ -203,7 +206,9 @@ def shaking_table_test(
     Result
         One group ``'fast'``: command and measured / true table motion, valve
         command, base shear, and each DOF's relative displacement ``d_<dof>`` and
-        absolute acceleration ``abs_a_<dof>``.
+        absolute acceleration ``abs_a_<dof>``. ``summary`` holds the run's
+        status: a table with an envelope is watched by the interlock exactly as
+        in :class:`~stst.hybrid.HybridTest` (ramp to rest, ``"aborted"``).
 
     Examples
     --------
@@ -220,8 +225,11 @@ def shaking_table_test(
     total = int(np.floor(ground.run_length(duration) * fs + 1e-9)) + 1
     g_a, g_v, g_d = ground.at(np.arange(total) / fs)
     specimen = StructureSpecimen(structure)
+    check_payload(table, specimen.mass, "structure")
     check_carried_mass(table, specimen.mass)
+    check_same_rate(table, controller)
     n = structure.n_dof
+    command = np.column_stack([g_d, g_v, g_a])
     measured = np.zeros((total, 3))
     true = np.zeros((total, 3))
     valve = np.zeros(total)
@@ -231,21 +239,55 @@ def shaking_table_test(
     table.reset()
     controller.reset()
     specimen.reset(1.0 / fs)
-    meas = table.measurement
-    for k in range(total):
+    limits = getattr(table, "limits", None)
+    watched = limits is not None and limits.watched
+    trip = None
+    status = "ok"
+
+    def record(k: int, meas) -> None:
         measured[k] = meas.displacement, meas.velocity, meas.acceleration
         true[k] = meas.true_displacement, meas.true_velocity, meas.true_acceleration
         shear[k] = specimen.step(meas.true_displacement, meas.true_velocity, meas.true_acceleration)
         disp[k] = specimen.displacement
         acc[k] = specimen.acceleration + structure.influence * meas.true_acceleration
+
+    meas = table.measurement
+    last = total - 1
+    for k in range(total):
+        record(k, meas)
+        if k and watched:
+            trip = limits.check(meas.displacement, meas.velocity, meas.acceleration, valve[k - 1])
+        if trip is not None or not math.isfinite(meas.true_displacement + shear[k]):
+            last, status = k, "diverged" if trip is None else "aborted"
+            break
         if k == total - 1:
             break
-        valve[k] = controller.step((g_d[k], g_v[k], g_a[k]), meas)
+        valve[k] = controller.step(tuple(command[k]), meas)
         meas = table.step(valve[k], shear[k])
         if progress is not None and k % 256 == 0:
             progress(k, total - 1)
+    if trip is not None:  # the interlock ramps the command from its last value to rest
+        trip = trip.at(last / fs)
+        ramp = ramp_to_rest(command[last - 1, 0], command[last - 1, 1], limits, fs)
+        size = last + ramp[0].size + 1
+        command, measured, true, valve, shear, disp, acc = (
+            padded_rows(x, size) for x in (command, measured, true, valve, shear, disp, acc)
+        )
+
+        def respond(r, cmd, u, meas):
+            command[last + r] = cmd
+            valve[last + r] = u
+            record(last + r + 1, meas)
+            return shear[last + r + 1]
+
+        follow_ramp(table, controller, ramp, meas, shear[last], respond)
+        command[-1] = command[-2]
+    elif status != "ok":
+        command, measured, true, valve, shear, disp, acc = (
+            x[: last + 1] for x in (command, measured, true, valve, shear, disp, acc)
+        )
     signals = {
-        **kinematic_signals("command", np.column_stack([g_d, g_v, g_a])),
+        **kinematic_signals("command", command),
         **kinematic_signals("table", measured),
         **kinematic_signals("table_true", true),
         "valve_command": (valve, "V"),
@@ -257,7 +299,13 @@ def shaking_table_test(
         signals[f"abs_a_{name}"] = (acc[:, j], "m/s^2")
     return Result(
         groups={"fast": SignalGroup("fast", 1.0 / fs, signals)},
-        config={"fs_hz": fs, "duration_s": (total - 1) / fs, "test": "shaking table test"},
+        config={
+            "fs_hz": fs,
+            "duration_s": (total - 1) / fs,
+            "test": "shaking table test",
+            "limits": None if limits is None else limits.to_dict(),
+        },
+        summary=run_status(status, trip, true[:, 0]),
     )
 
 

@@ -24,6 +24,10 @@ returns the measurement at sample k+1. Optional, all off by default:
 * command saturation ±u_max [V] and digital-to-analogue quantisation [V];
 * flow (velocity) limit: the valve opening is clipped so that |Kv u_v| ≤ v_max;
 * stroke limit: a hard end stop at ±x_max (the table stops, the oil column unloads);
+* an operating envelope (:class:`~stst.envelope.TableLimits`): stroke, velocity,
+  acceleration, valve-drive and payload limits that the test loops' interlock
+  watches (on by default for :func:`paper_table`); unlike the end stop and the
+  flow limit above, which model what the hardware does, the envelope stops the test;
 * sensors (:class:`Sensor`): seeded white noise and analogue-to-digital
   quantisation on each of displacement, velocity and acceleration, which the
   three-variable controller all feeds back. The default sensors are ideal: they
@@ -52,6 +56,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
+from stst.envelope import PAPER_TABLE_LIMITS, TableLimits
 from stst.errors import (
     Described,
     ParameterError,
@@ -72,6 +77,7 @@ __all__ = [
     "PAPER_PLANT",
     "paper_table",
     "check_carried_mass",
+    "check_payload",
     "zoh_matrices",
     "quantise",
     "continuous_matrices",
@@ -399,6 +405,9 @@ class ShakingTable:
         Sensor models; ideal by default.
     rng : numpy.random.Generator, optional
         Noise source, required when a sensor has noise.
+    limits : TableLimits or None, optional
+        The operating envelope the test loops' interlock enforces; None
+        (default) for none.
 
     Examples
     --------
@@ -425,6 +434,7 @@ class ShakingTable:
         table_mass_kg: float | None = None,
         sensors: TableSensors | None = None,
         rng: np.random.Generator | None = None,
+        limits: TableLimits | None = None,
     ):
         if not isinstance(plant, PlantParameters):
             raise ParameterError("plant", "a PlantParameters", plant)
@@ -460,6 +470,9 @@ class ShakingTable:
                 "rng", "a numpy.random.Generator (default_rng(seed)) when a sensor has noise", rng
             )
         self.rng = rng
+        if limits is not None and not isinstance(limits, TableLimits):
+            raise ParameterError("limits", "a stst.envelope.TableLimits or None", limits)
+        self.limits = limits
         a, b, c, d = continuous_matrices(plant, self.valve_time_constant_s, self.table_mass_kg)
         self._a_cont, self._b_cont, self._c, self._d = a, b, c, d
         self._ad, self._bd = zoh_matrices(a, b, self.dt)
@@ -695,13 +708,48 @@ def check_carried_mass(table, mass_kg: float) -> None:
         )
 
 
+def check_payload(table, mass_kg: float, what: str = "specimen") -> None:
+    """Refuse a load heavier than the table's payload (``table.limits.payload_kg``).
+
+    Parameters
+    ----------
+    table : ShakingTable or IdealTable
+        The transfer system; one without limits or payload accepts any mass.
+    mass_kg : float
+        Mass it would carry [kg].
+    what : str
+        What is carried, for the message (``"specimen"``, ``"structure"``).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``what``, the payload and the mass.
+
+    Examples
+    --------
+    >>> check_payload(paper_table(), 1165.0)
+    >>> check_payload(paper_table(), 12000.0, "structure")
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: structure: expected a structure of at most 10000 kg (the table's payload), got 12000 kg
+    """
+    limits = getattr(table, "limits", None)
+    payload = None if limits is None else limits.payload_kg
+    if payload is not None and mass_kg > payload:
+        raise ParameterError(
+            what, f"a {what} of at most {payload:g} kg (the table's payload)", Described(f"{mass_kg:g} kg")
+        )
+
+
 def paper_table(**options) -> ShakingTable:
-    """The calibrated virtual table of the paper at fs = 2048 Hz.
+    """The calibrated virtual table of the paper at fs = 2048 Hz, with its envelope.
 
     Parameters
     ----------
     **options
-        Keyword options of :class:`ShakingTable` (limits, sensors, delay, ...).
+        Keyword options of :class:`ShakingTable` (limits, sensors, delay, ...);
+        ``limits`` defaults to :data:`~stst.envelope.PAPER_TABLE_LIMITS`
+        (``limits=None`` switches the interlock off).
 
     Returns
     -------
@@ -709,9 +757,10 @@ def paper_table(**options) -> ShakingTable:
 
     Examples
     --------
-    >>> paper_table().fs
-    2048.0
+    >>> paper_table().fs, paper_table().limits.stroke_m, paper_table(limits=None).limits
+    (2048.0, 0.25, None)
     """
+    options.setdefault("limits", PAPER_TABLE_LIMITS)
     unknown = set(options) - _TABLE_OPTIONS
     if unknown:
         name = sorted(unknown)[0]
@@ -729,4 +778,5 @@ _TABLE_OPTIONS = {
     "table_mass_kg",
     "sensors",
     "rng",
+    "limits",
 }

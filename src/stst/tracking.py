@@ -2,13 +2,18 @@
 
 Per sample k (paper §3.3 steps 5–6): read the table's measurement y_k, compute
 u_k = controller(r_k, y_k), hold u_k over [k, k+1) while the table advances to
-k+1. Before the run the sampled closed loop is checked
+k+1. A table with an envelope is watched by the interlock as in
+:class:`~stst.hybrid.HybridTest`: on a trip the reference is replaced by the
+ramp to rest and the run ends when the table is at rest (``status``).
+Before the run the sampled closed loop is checked
 (:func:`stst.control.analysis.check_closed_loop_stability`); a loop that the
 analysis calls unstable is refused unless ``allow_unstable=True``.
 
 Examples
 --------
->>> import numpy as np
+>>> import math
+
+import numpy as np
 >>> from stst.table import paper_table
 >>> from stst.control import TABLE1_GAINS, TVCController
 >>> t = np.arange(2048) / 2048.0
@@ -22,11 +27,12 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from stst.control.analysis import check_closed_loop_stability
+from stst.envelope import follow_ramp, padded_rows, ramp_to_rest, run_status
 from stst.errors import Described, ParameterError, check_finite_array
 
 __all__ = ["TrackingResult", "track"]
@@ -50,6 +56,10 @@ class TrackingResult:
         Command held over [t_k, t_{k+1}) [V].
     fs : float
         Sampling rate [Hz].
+    summary : dict
+        How the run ended (:func:`stst.envelope.run_status`): ``status``,
+        ``abort``, ``peak_table_displacement_m``. After a trip the reference
+        arrays hold the interlock's ramp.
 
     Examples
     --------
@@ -70,6 +80,7 @@ class TrackingResult:
     a_true: np.ndarray
     u: np.ndarray
     fs: float
+    summary: dict = field(default_factory=dict)
 
 
 def track(
@@ -127,16 +138,52 @@ def track(
         force = np.zeros(n)
     else:
         force = check_finite_array("reaction_force_n", reaction_force_n, shape=(n,))
+    from stst.control import check_closed_loop_stability, check_same_rate
+
+    check_same_rate(table, controller)
     if not allow_unstable:
         check_closed_loop_stability(table, controller)
     table.reset()
     controller.reset()
-    out = np.empty((7, n))
+    limits = getattr(table, "limits", None)
+    watched = limits is not None and limits.watched
+    ref = np.stack([d_ref, v_ref, a_ref], axis=1)
+    out = np.empty((n, 7))
     meas = table.measurement
     step_table, step_ctrl = table.step, controller.step
+    trip, status, last = None, "ok", n - 1
     for k in range(n):
-        out[:6, k] = meas
+        out[k, :6] = meas
+        if k and watched:
+            trip = limits.check(meas.displacement, meas.velocity, meas.acceleration, out[k - 1, 6])
+        if trip is not None or not math.isfinite(meas.true_displacement):
+            last, status = k, "diverged" if trip is None else "aborted"
+            break
         u = step_ctrl((d_ref[k], v_ref[k], a_ref[k]), meas)
-        out[6, k] = u
+        out[k, 6] = u
         meas = step_table(u, force[k])
-    return TrackingResult(np.arange(n) / table.fs, d_ref, v_ref, a_ref, *out, fs=table.fs)
+    if trip is not None:  # the interlock ramps the reference from its last value to rest
+        trip = trip.at(last / table.fs)
+        ramp = ramp_to_rest(d_ref[last - 1], v_ref[last - 1], limits, table.fs)
+        size = last + ramp[0].size + 1
+        ref, out = padded_rows(ref, size), padded_rows(out, size)
+
+        def respond(r, cmd, u, meas):
+            ref[last + r] = cmd
+            out[last + r, 6] = u
+            out[last + r + 1, :6] = meas
+            return 0.0
+
+        follow_ramp(table, controller, ramp, meas, 0.0, respond)
+        ref[-1], out[-1, 6] = ref[-2], 0.0
+    elif status != "ok":
+        ref, out = ref[: last + 1], out[: last + 1]
+        out[-1, 6] = 0.0
+    size = ref.shape[0]
+    return TrackingResult(
+        np.arange(size) / table.fs,
+        *ref.T,
+        *out.T,
+        fs=table.fs,
+        summary=run_status(status, trip, out[:, 3]),
+    )

@@ -44,6 +44,7 @@ import control
 import numpy as np
 import scipy.optimize
 
+from stst.control import check_same_rate
 from stst.control.pid import PIDController, PIDGains
 from stst.control.tvc import TVCController, TVCGains
 from stst.errors import Described, ParameterError, StabilityError
@@ -297,8 +298,7 @@ def discrete_closed_loop(table, controller: PIDController | TVCController) -> co
     """
     if not isinstance(controller, PIDController | TVCController):
         raise ParameterError("controller", "a PIDController or TVCController", controller)
-    if abs(controller.dt - table.dt) > 1e-12 * table.dt:
-        raise ParameterError("controller.fs", f"the table's rate {table.fs:g} Hz", controller.fs)
+    check_same_rate(table, controller)
     plant = table.linear_model()
     ap, bp, cp = plant.A, plant.B[:, :1], plant.C
     ac, bc, cc, dc = controller.linear_matrices()

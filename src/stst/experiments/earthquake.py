@@ -82,6 +82,7 @@ __all__ = [
     "run_stt",
     "DIVERGENCE_FACTOR",
     "TrackingRow",
+    "outcome",
     "table3",
     "table4",
     "TLD_DAMPING_RATIOS",
@@ -375,7 +376,11 @@ def run_stt(
 
 @dataclass(frozen=True)
 class TrackingRow:
-    """Amplitude deviation, correlation and NRMSE of one response against its reference.
+    """Amplitude deviation, correlation and NRMSE of one response against its reference, and the run's outcome.
+
+    The metrics are None unless ``status`` is ``"ok"``: a run that the
+    interlock aborted, or that diverged from its reference, has no metric to
+    quote.
 
     Examples
     --------
@@ -384,30 +389,83 @@ class TrackingRow:
     """
 
     response: str
-    amplitude_deviation_pct: float
-    correlation_pct: float
-    nrmse_pct: float
-    diverged: bool = False
+    amplitude_deviation_pct: float | None
+    correlation_pct: float | None
+    nrmse_pct: float | None
+    status: str = "ok"
+    abort: dict | None = None
+    peak_table_displacement_m: float | None = None
 
-    def to_dict(self) -> dict[str, float | str | bool]:
+    def to_dict(self) -> dict:
         """As a JSON-ready dict."""
         return {
             "response": self.response,
             "amplitude_deviation_pct": self.amplitude_deviation_pct,
             "correlation_pct": self.correlation_pct,
             "nrmse_pct": self.nrmse_pct,
-            "diverged": self.diverged,
+            "status": self.status,
+            "abort": self.abort,
+            "peak_table_displacement_m": self.peak_table_displacement_m,
         }
 
 
-def _row(response: str, reference: np.ndarray, value: np.ndarray) -> TrackingRow:
+def outcome(run: Result, peak: float, reference_peak: float, label: str = "STST") -> dict:
+    """How a run ended, judged against physics: its interlock, then its reference response.
+
+    Parameters
+    ----------
+    run : Result
+        The run (its ``summary`` from the loop: ``status``, ``abort``,
+        ``peak_table_displacement_m``).
+    peak : float
+        Peak of the run's response that is compared [any unit].
+    reference_peak : float
+        Peak of the same response of the reference (STT or whole structure).
+    label : str
+        Which run this is, recorded in ``abort["run"]``.
+
+    Returns
+    -------
+    dict
+        ``status`` (``"aborted"`` if the interlock tripped; ``"diverged"`` if
+        the loop diverged or the peak exceeds :data:`DIVERGENCE_FACTOR` times
+        the reference's; else ``"ok"``), ``abort``, ``peak_table_displacement_m``.
+
+    Examples
+    --------
+    >>> from stst.results import Result
+    >>> run = Result({}, summary={"status": "ok", "abort": None, "peak_table_displacement_m": 0.2})
+    >>> outcome(run, 50.0, 1.0)["status"]
+    'diverged'
+    """
+    s = run.summary
+    status = s.get("status", "ok")
+    if status == "ok" and not peak <= DIVERGENCE_FACTOR * reference_peak:
+        status = "diverged"
+    abort = None if s.get("abort") is None else {**s["abort"], "run": label}
+    return {"status": status, "abort": abort, "peak_table_displacement_m": s.get("peak_table_displacement_m")}
+
+
+def _row(response: str, reference: np.ndarray, value: np.ndarray, result: dict) -> TrackingRow:
+    if result["status"] != "ok":
+        return TrackingRow(response, None, None, None, **result)
     return TrackingRow(
         response,
         metrics.amplitude_deviation(reference, value),
         metrics.correlation(reference, value),
         metrics.normalised_rms_error(reference, value),
-        _diverged(reference, value),
+        **result,
     )
+
+
+def _whole_structure_peak(ground: GroundKinematics, duration: float | None) -> float:
+    """Peak roof displacement of the whole structure (frame + 24 tanks), exact, at Δt = 1/2048 s."""
+    from stst.integrators import response
+
+    t = np.arange(int(np.floor(ground.run_length(duration) / PAPER_DT_S + 1e-9)) + 1) * PAPER_DT_S
+    whole = paper_whole_structure()
+    roof = whole.labels.index("roof")
+    return float(np.max(np.abs(response(whole, ground.at(t)[0], PAPER_DT_S, method="exact").d[:, roof])))
 
 
 def table3(
@@ -432,7 +490,10 @@ def table3(
     rows : list of dict
         Keys ``controller``, ``compensation`` (``'none'`` as in the paper, or
         ``'delay'``), ``lead_ms``, ``response``, ``amplitude_deviation_pct``,
-        ``correlation_pct``, ``nrmse_pct``.
+        ``correlation_pct``, ``nrmse_pct`` (None unless ``status`` is ``'ok'``),
+        ``status``, ``abort``, ``peak_table_displacement_m``. A run is judged
+        by the table's interlock and against the exact response of the whole
+        structure (:func:`outcome`: roof displacement).
     results : dict of str to Result
         The runs, keyed ``'<controller>_<compensation>'``.
 
@@ -444,17 +505,19 @@ def table3(
     ['pid-vff_delay', 'pid-vff_none', 'pid_delay', 'pid_none', 'tvcm-vpf_delay', 'tvcm-vpf_none']
     """
     ground = integrate(motion.scaled_to_pga(TABLE3_PGA_M_S2))
+    reference_peak = _whole_structure_peak(ground, duration)
     rows, results = [], {}
     for controller in CONTROLLER_GAINS:
         for compensation in COMPENSATIONS:
             lead = identified_delay(controller) if compensation == "delay" else 0.0
             result = run_stst(ground, controller, lead_s=lead, duration=duration, progress=progress)
             fast = result["fast"]
+            judged = outcome(result, float(np.max(np.abs(result["slow"]["d_roof"]))), reference_peak)
             for response, target, measured in (
                 ("displacement", "target_d", "table_d"),
                 ("acceleration", "target_a", "table_a"),
             ):
-                row = _row(response, fast[target], fast[measured]).to_dict()
+                row = _row(response, fast[target], fast[measured], judged).to_dict()
                 rows.append(
                     {"controller": controller, "compensation": compensation, "lead_ms": 1e3 * lead, **row}
                 )
@@ -478,11 +541,7 @@ def _describe(test: str, motion: GroundMotion, pga: float, compensation: str, le
 
 
 DIVERGENCE_FACTOR = 10.0
-"""A run whose peak response exceeds this multiple of its reference's peak is flagged ``diverged``."""
-
-
-def _diverged(reference: np.ndarray, value: np.ndarray) -> bool:
-    return bool(np.max(np.abs(value)) > DIVERGENCE_FACTOR * np.max(np.abs(reference)))
+"""A run whose peak response exceeds this multiple of its reference's peak is ``diverged``."""
 
 
 def _stst_vs_stt(stt: Result, stst: Result) -> list[TrackingRow]:
@@ -490,9 +549,13 @@ def _stst_vs_stt(stt: Result, stst: Result) -> list[TrackingRow]:
     ref_d = stt["fast"]["d_roof"][::step]
     ref_a = stt["fast"]["abs_a_roof"][::step]
     n = min(ref_d.size, stst["slow"].n_samples)
+    peak, ref_peak = float(np.max(np.abs(stst["slow"]["d_roof"]))), float(np.max(np.abs(ref_d)))
+    judged = outcome(stst, peak, ref_peak)
+    if stt.summary.get("status", "ok") != "ok":  # no reference to compare with
+        judged = outcome(stt, 0.0, 1.0, "STT")
     return [
-        _row("displacement", ref_d[:n], stst["slow"]["d_roof"][:n]),
-        _row("acceleration", ref_a[:n], stst["slow"]["abs_a_roof"][:n]),
+        _row("displacement", ref_d[:n], stst["slow"]["d_roof"][:n], judged),
+        _row("acceleration", ref_a[:n], stst["slow"]["abs_a_roof"][:n], judged),
     ]
 
 
@@ -523,7 +586,11 @@ def table4(
     -------
     rows : list of dict
         Keys ``earthquake``, ``controller``, ``compensation``, ``lead_ms``,
-        ``response``, ``amplitude_deviation_pct``, ``correlation_pct``, ``nrmse_pct``.
+        ``response``, ``amplitude_deviation_pct``, ``correlation_pct``,
+        ``nrmse_pct`` (None unless ``status`` is ``'ok'``), ``status``,
+        ``abort`` and ``peak_table_displacement_m`` (of the STST's table). A
+        row is judged by the interlock of the STST's table and of the STT's,
+        and against the STT's roof displacement (:func:`outcome`).
     results : dict of str to Result
         Keyed ``'<earthquake>_<controller>_stt'`` and
         ``'<earthquake>_<controller>_<compensation>_stst'``.
@@ -593,8 +660,8 @@ def tld_damping_sensitivity(
     Returns
     -------
     list of dict
-        Keys ``earthquake``, ``tld_damping_ratio``, ``response``,
-        ``amplitude_deviation_pct``, ``correlation_pct``, ``nrmse_pct``, ``diverged``.
+        Keys ``earthquake``, ``tld_damping_ratio`` and those of :func:`table4`'s
+        rows from ``response`` on.
 
     Examples
     --------
