@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -37,7 +38,33 @@ import numpy as np
 
 from stst.errors import Described, ParameterError, check_positive
 
-__all__ = ["SignalGroup", "Result", "atomic_path", "kinematic_signals", "load_hdf5"]
+__all__ = [
+    "SignalGroup",
+    "Result",
+    "atomic_path",
+    "kinematic_signals",
+    "load_hdf5",
+    "HDF5_CHUNK",
+    "HDF5_GZIP_LEVEL",
+]
+
+#: Samples per HDF5 chunk (512 KiB of float64): large enough for the shuffle and
+#: gzip filters to work well, small enough for the default 1 MiB chunk caches.
+HDF5_CHUNK = 65536
+#: gzip (deflate) level of the HDF5 datasets; higher levels gain < 1 % and take twice as long.
+HDF5_GZIP_LEVEL = 4
+
+
+def _hdf5_storage(values: np.ndarray) -> dict[str, Any]:
+    """h5py ``create_dataset`` keywords: chunked, shuffled and gzip-compressed (lossless)."""
+    if values.size == 0:
+        return {}  # an empty dataset cannot be chunked; nothing to compress
+    return {
+        "chunks": (min(values.size, HDF5_CHUNK),),
+        "compression": "gzip",
+        "compression_opts": HDF5_GZIP_LEVEL,
+        "shuffle": True,
+    }
 
 
 def kinematic_signals(prefix: str, motion: np.ndarray) -> dict[str, tuple[np.ndarray, str]]:
@@ -211,19 +238,63 @@ class Result:
         }
 
     def save_hdf5(self, path: str | Path) -> None:
-        """Write all groups, the configuration and the version to an HDF5 file (atomically)."""
+        """Write all groups, the configuration and the version to an HDF5 file (atomically).
+
+        Every dataset is chunked (:data:`HDF5_CHUNK` samples at most) and
+        compressed losslessly with the filters every HDF5 reader has (byte
+        shuffle, then gzip level :data:`HDF5_GZIP_LEVEL`): reading back gives
+        the same float64 arrays bit for bit, and MATLAB's ``h5read``, h5py and
+        pandas read the file without plugins. A signal identical to one already
+        written (same samples and unit, e.g. a command equal to its target) is
+        stored once and hard-linked under its second name: both names read
+        as ordinary datasets.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.h5`` file; its folder is created if missing.
+
+        Examples
+        --------
+        >>> import numpy as np, tempfile, pathlib, h5py
+        >>> x = np.sin(np.arange(5000) * 0.01)
+        >>> r = Result({"fast": SignalGroup("fast", 0.01, {"x": (x, "m"), "y": (x, "m")})})
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "r.h5"
+        >>> r.save_hdf5(path)
+        >>> with h5py.File(path) as f:
+        ...     ds = f["fast/x"]
+        ...     ds.compression, ds.shuffle, ds.dtype.name, np.array_equal(ds[()], x), f["fast/y"] == ds
+        ('gzip', True, 'float64', True, True)
+        """
         import h5py
 
         with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
             for key, value in self._attrs().items():
                 f.attrs[key] = value
+            written: dict[tuple[bytes, str], list[tuple[np.ndarray, Any]]] = {}
+
+            def put(grp, name: str, values: np.ndarray, unit: str) -> None:
+                values = np.ascontiguousarray(values)
+                key = (hashlib.blake2b(values.tobytes(), digest_size=16).digest(), unit)
+                for other, dataset in written.get(key, []):
+                    if (
+                        other.dtype == values.dtype
+                        and other.shape == values.shape
+                        and other.tobytes() == values.tobytes()
+                    ):
+                        grp[name] = dataset  # a hard link: the same dataset under a second name
+                        return
+                dataset = grp.create_dataset(name, data=values, **_hdf5_storage(values))
+                dataset.attrs["units"] = unit
+                written.setdefault(key, []).append((values, dataset))
+
             for g in self.groups.values():
                 grp = f.create_group(g.name)
                 grp.attrs["dt"] = g.dt
                 grp.attrs["t0"] = g.t0
-                grp.create_dataset("time", data=g.time).attrs["units"] = "s"
+                put(grp, "time", g.time, "s")
                 for name, (values, unit) in g.signals.items():
-                    grp.create_dataset(name, data=values, compression="gzip").attrs["units"] = unit
+                    put(grp, name, values, unit)
 
     def save_csv(self, folder: str | Path, stem: str = "result") -> list[Path]:
         """Write one CSV per group, ``<stem>_<group>.csv``; return the paths."""

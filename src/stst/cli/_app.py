@@ -1,17 +1,45 @@
-"""The typer application that every ``stst`` sub-command registers on."""
+"""The typer application that every ``stst`` sub-command registers on, and what they share.
+
+Help is plain text (``rich_markup_mode=None``): Rich markup would swallow the
+units in brackets (``[s]``, ``[mm]``, ``[m/s²]``) of the option help.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> folder = pathlib.Path(tempfile.mkdtemp())
+>>> check_output_folder("out", folder / "new") == folder / "new"
+True
+>>> (folder / "f.txt").write_text("x")
+1
+>>> try:
+...     check_output_folder("out", folder / "f.txt")
+... except ParameterError as err:
+...     print(err)  # doctest: +ELLIPSIS
+out: expected a writable folder, got '...f.txt' (is a file)
+"""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
+import os
 import sys
-from collections.abc import Callable
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator
 from functools import wraps
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import typer
+from rich.console import Console
 
-from stst.errors import ParameterError
+from stst.errors import Described, ParameterError
+
+PLAIN_WIDTH = 160
+"""Width of console output that does not go to a terminal (so tables do not wrap mid-word)."""
 
 app = typer.Typer(
     name="stst",
@@ -19,7 +47,171 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings={"max_content_width": 120},
 )
+
+
+def stdout_console() -> Console:
+    """A console on stdout; :data:`PLAIN_WIDTH` wide when stdout is not a terminal."""
+    console = Console()
+    return console if console.is_terminal else Console(width=PLAIN_WIDTH)
+
+
+def stderr_console() -> Console:
+    """A console on stderr; :data:`PLAIN_WIDTH` wide when stderr is not a terminal."""
+    console = Console(stderr=True)
+    return console if console.is_terminal else Console(stderr=True, width=PLAIN_WIDTH)
+
+
+def stderr_is_terminal() -> bool:
+    """Whether stderr is a terminal (progress bars are drawn only then)."""
+    return Console(stderr=True).is_terminal
+
+
+@contextlib.contextmanager
+def collect_warnings() -> Iterator[list[warnings.WarningMessage]]:
+    """Record every Python warning raised in the block instead of printing it.
+
+    Print them afterwards with :func:`print_warnings`, so that none cuts through a
+    progress bar.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield caught
+
+
+def warning_messages(caught: list[warnings.WarningMessage]) -> list[str]:
+    """The distinct messages of ``caught``, in the order first raised.
+
+    Examples
+    --------
+    >>> with collect_warnings() as caught:
+    ...     for _ in range(3):
+    ...         warnings.warn("shallow tank")
+    >>> warning_messages(caught)
+    ['shallow tank']
+    """
+    return list(dict.fromkeys(str(w.message) for w in caught))
+
+
+def print_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """Print each distinct warning of ``caught`` once on stderr as ``warning: <message>``."""
+    for message in warning_messages(caught):
+        typer.secho(f"warning: {message}", err=True, fg=typer.colors.YELLOW)
+
+
+class OutputPathError(ParameterError):
+    """An output path that cannot be written; the path is shown in full, however long.
+
+    Examples
+    --------
+    >>> str(OutputPathError("out", "a writable folder", "/x" * 60, "is a file")).endswith("(is a file)")
+    True
+    """
+
+    def __init__(self, name: str, expected: str, path: Path | str, why: str):
+        given = f"'{path}' ({why})"
+        super().__init__(name, expected, Described(given))
+        self.args = (f"{name}: expected {expected}, got {given}",)
+
+
+def _probe(folder: Path) -> None:
+    """Create and remove a file in ``folder``; raises :class:`OSError` if it cannot be written."""
+    handle, name = tempfile.mkstemp(prefix=".stst-probe-", dir=folder)
+    os.close(handle)
+    os.unlink(name)
+
+
+def _why(err: OSError) -> str:
+    if err.errno == errno.EROFS:
+        return "read-only file system"
+    if err.errno in (errno.EACCES, errno.EPERM):
+        return "permission denied"
+    return err.strerror or type(err).__name__
+
+
+def _nearest_existing(name: str, shown: Path, start: Path, expected: str) -> Path:
+    """``start`` or its nearest existing parent, which must be a folder."""
+    for parent in (start, *start.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputPathError(name, expected, shown, f"parent '{parent}' is a file")
+            return parent
+    return Path.cwd()  # pragma: no cover (a relative path below a missing cwd)
+
+
+def _check_writable(name: str, path: Path, folder: Path, expected: str) -> None:
+    try:
+        _probe(folder)
+    except OSError as err:
+        where = "" if folder == path else f" in '{folder}'"
+        raise OutputPathError(name, expected, path, f"{_why(err)}{where}") from None
+
+
+def check_output_folder(name: str, path: str | Path) -> Path:
+    """Refuse an output folder that could not be written, before any run starts.
+
+    The folder may not exist yet (it will be created): then its nearest existing
+    parent must be a folder that a file can be created in. Writability is tested
+    by creating and removing a probe file, which catches read-only mounts and
+    missing permissions alike.
+
+    Parameters
+    ----------
+    name : str
+        Option name used in the message (``"out"``).
+    path : str or pathlib.Path
+        The folder the command will write to.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    stst.errors.ParameterError
+        ``"<name>: expected a writable folder, got '<path>' (is a file)"`` and the like.
+    """
+    path = Path(path)
+    expected = "a writable folder"
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(name, expected, path, "is a file")
+    _check_writable(name, path, _nearest_existing(name, path, path, expected), expected)
+    return path
+
+
+def check_output_file(name: str, path: str | Path) -> Path:
+    """Refuse an output file that could not be written, before any run starts.
+
+    The file is written atomically (a temporary file beside it, then renamed),
+    so its folder, or the nearest existing parent of a folder still to be
+    created, must be writable; a probe file is created and removed there.
+
+    Parameters
+    ----------
+    name : str
+        Option name used in the message (``"png"``).
+    path : str or pathlib.Path
+        The file the command will write.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    stst.errors.ParameterError
+        ``"<name>: expected a writable file path, got '<path>' (is a folder)"`` and the like.
+    """
+    path = Path(path)
+    expected = "a writable file path"
+    if path.is_dir():
+        raise OutputPathError(name, expected, path, "is a folder")
+    if path.exists() and not path.is_file():
+        raise OutputPathError(name, expected, path, "not a regular file")
+    _check_writable(name, path, _nearest_existing(name, path, path.parent, expected), expected)
+    return path
 
 
 def _jsonable(value: Any) -> Any:

@@ -5,11 +5,18 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import (
+    app,
+    collect_warnings,
+    print_json,
+    print_warnings,
+    stderr_console,
+    stdout_console,
+    user_errors,
+)
 
 
 @app.command()
@@ -24,7 +31,7 @@ def bench(
     from stst.bench import run_benchmarks
 
     columns = (TextColumn("benchmarks"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
-    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+    with collect_warnings() as caught, Progress(*columns, console=stderr_console(), transient=True) as bar:
         task = bar.add_task("bench", total=None)
         rows = run_benchmarks(
             case or None,
@@ -32,6 +39,7 @@ def bench(
             repeat=repeat,
             progress=lambda done, total: bar.update(task, completed=done, total=total),
         )
+    print_warnings(caught)
     if json:
         print_json({"seconds_simulated": seconds, "repeat": repeat, "benchmarks": rows})
         return
@@ -42,4 +50,4 @@ def bench(
         table.add_row(
             r["case"], r["description"], f"{r['samples_per_s']:,.0f}", f"{r['real_time_factor']:.1f}"
         )
-    Console().print(table)
+    stdout_console().print(table)

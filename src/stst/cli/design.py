@@ -11,10 +11,9 @@ Examples
 from __future__ import annotations
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import app, print_json, stdout_console, user_errors
 from stst.errors import ParameterError
 
 
@@ -28,7 +27,9 @@ def _floats(name: str, text: str, n: int) -> list[float]:
     return values
 
 
-@app.command("design")
+@app.command(
+    "design", short_help="Analyse TVC gains on a plant (Routh, poles) or design them from (k0, ω, ξ)."
+)
 @user_errors
 def design(
     gains: str = typer.Option(
@@ -89,7 +90,7 @@ def design(
     if json:
         print_json(out)
         return
-    con = Console()
+    con = stdout_console()
     t = Table(title="TVC design")
     t.add_column("quantity")
     t.add_column("value", justify="right")
@@ -98,12 +99,12 @@ def design(
     for k, v in rt.conditions.items():
         t.add_row(f"Routh {k}", f"{v:.4g}")
     t.add_row("stable (Routh and sampled loop)", str(out["stable"]))
-    t.add_row("slow real pole [rad/s]", f"{out['slow_pole_rad_s']:.4g}")
+    t.add_row("slow real pole \\[rad/s]", f"{out['slow_pole_rad_s']:.4g}")
     if ff is not None:
-        t.add_row("Kvr cancelling it [V/(mm/s)]", f"{ff.kvr:.4g}")
+        t.add_row("Kvr cancelling it \\[V/(mm/s)]", f"{ff.kvr:.4g}")
     for row in out["sine_response"]:
         t.add_row(
-            f"{row['frequency_hz']:g} Hz: ratio | delay [ms]",
+            f"{row['frequency_hz']:g} Hz: ratio | delay \\[ms]",
             f"{row['amplitude_ratio']:.4f} | {row['delay_ms']:.2f}",
         )
     con.print(t)

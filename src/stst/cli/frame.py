@@ -7,10 +7,10 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import app, print_json, stdout_console, user_errors
 from stst.integrators import INTEGRATION_METHODS, response, stability_limit
 from stst.motions import integrate, load_motion, synthetic_motion
 from stst.structure import modes, paper_frame
@@ -72,10 +72,10 @@ def frame(
     if json:
         print_json(summary)
         return
-    console = Console()
+    console = stdout_console()
     omegas = ", ".join(f"{w:.2f}" for w in summary["omega_rad_s"])
     console.print(
-        f"paper frame, modes {omegas} rad/s; {motion.name}, PGA {motion.pga:.3f} m/s², Δt = {dt:g} s"
+        f"paper frame, modes {omegas} rad/s; {escape(motion.name)}, PGA {motion.pga:.3f} m/s², Δt = {dt:g} s"
     )
     table = Table(title="peak responses")
     for column in ("floor", "displacement (mm)", "drift (mm)", "abs. acceleration (m/s²)"):

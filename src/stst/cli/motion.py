@@ -6,10 +6,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import app, print_json, stdout_console, user_errors
 from stst.motions import load_motion, motion_summary
 
 
@@ -32,7 +32,7 @@ def motion(
     if json:
         print_json(summary)
         return
-    table = Table(title=f"{summary['name']}")
+    table = Table(title=escape(str(summary["name"])))
     table.add_column("quantity")
     table.add_column("value", justify="right")
     rows = [
@@ -46,4 +46,4 @@ def motion(
     ]
     for name, value in rows:
         table.add_row(name, value)
-    Console().print(table)
+    stdout_console().print(table)

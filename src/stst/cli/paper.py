@@ -10,19 +10,138 @@ Examples
 
 from __future__ import annotations
 
-import warnings
+import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import (
+    app,
+    check_output_folder,
+    collect_warnings,
+    print_json,
+    print_warnings,
+    stderr_console,
+    stderr_is_terminal,
+    stdout_console,
+    user_errors,
+    warning_messages,
+)
 
-paper_app = typer.Typer(help="The paper's experiments on the calibrated virtual table.")
+paper_app = typer.Typer(
+    help="The paper's experiments on the calibrated virtual table.", rich_markup_mode=None
+)
 app.add_typer(paper_app, name="paper")
+
+_STEPS = 1000
+"""Resolution of the overall progress bar of ``stst paper``."""
+
+
+class PaperProgress:
+    """Progress of :func:`~stst.experiments.paper.run_paper` over all of its stages.
+
+    Pass :meth:`stage` and :meth:`progress` to ``run_paper``. On a terminal one
+    bar shows the current experiment and the fraction done over all of them
+    (stage index plus the fraction within the stage, never going back); on
+    anything else one plain line per finished experiment is written instead,
+    e.g. ``done: sine tests (Table 2) (1/5, 12 s)``.
+
+    Parameters
+    ----------
+    stages : sequence of str
+        The stage names, in order.
+    bar : rich.progress.Progress, optional
+        The live bar to drive; ``None`` for the plain lines.
+    echo : callable, optional
+        Where the plain lines go (default: stderr).
+
+    Examples
+    --------
+    >>> lines = []
+    >>> p = PaperProgress(("a", "b"), echo=lines.append)
+    >>> p.stage("a"); p.progress(1, 2); p.fraction
+    0.25
+    >>> p.stage("b"); p.finish()
+    >>> [line.split(" (")[0] for line in lines]
+    ['done: a', 'done: b']
+    """
+
+    def __init__(self, stages: Sequence[str], bar: Progress | None = None, echo=None):
+        self.stages = tuple(stages)
+        self.bar = bar
+        self.echo = echo or (lambda line: typer.echo(line, err=True))
+        self.index = -1
+        self.within = 0.0
+        self.started = time.perf_counter()
+        self.task = None if bar is None else bar.add_task(self.stages[0], total=_STEPS)
+
+    @property
+    def fraction(self) -> float:
+        """Fraction done over all stages, in [0, 1]."""
+        return max(0.0, min(1.0, (max(self.index, 0) + self.within) / len(self.stages)))
+
+    def _count(self) -> str:
+        return f"{self.index + 1}/{len(self.stages)}"
+
+    def _finish_stage(self) -> None:
+        if self.index >= 0 and self.bar is None:
+            seconds = time.perf_counter() - self.started
+            self.echo(f"done: {self.stages[self.index]} ({self._count()}, {seconds:.0f} s)")
+
+    def _draw(self) -> None:
+        if self.bar is not None:
+            self.bar.update(
+                self.task,
+                description=escape(f"{self.stages[self.index]} ({self._count()})"),
+                completed=_STEPS * self.fraction,
+            )
+
+    def stage(self, name: str) -> None:
+        """A stage starts (``stage`` of ``run_paper``)."""
+        self._finish_stage()
+        self.index = self.stages.index(name) if name in self.stages else self.index + 1
+        self.index = min(self.index, len(self.stages) - 1)
+        self.within = 0.0
+        self.started = time.perf_counter()
+        self._draw()
+
+    def progress(self, done: int, total: int) -> None:
+        """Progress within the current stage (``progress`` of ``run_paper``)."""
+        if total > 0:
+            self.within = max(self.within, min(1.0, done / total))
+        self._draw()
+
+    def finish(self) -> None:
+        """The last stage has finished."""
+        self._finish_stage()
+        self.within = 1.0
+        self._draw()
+
+
+def _run_with_progress(run, stages: Sequence[str]) -> Any:
+    """``run(stage, progress)`` under a bar on a terminal stderr, else with plain lines."""
+    if not stderr_is_terminal():
+        tracker = PaperProgress(stages)
+        result = run(tracker.stage, tracker.progress)
+        tracker.finish()
+        return result
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=stderr_console(), transient=True) as bar:
+        tracker = PaperProgress(stages, bar)
+        result = run(tracker.stage, tracker.progress)
+        tracker.finish()
+    return result
 
 
 @paper_app.callback(invoke_without_command=True)
@@ -48,34 +167,22 @@ def paper(
     """
     if ctx.invoked_subcommand is not None:
         return
-    from stst.experiments.paper import STAGES, run_paper
+    check_output_folder("out", out)
+    from stst.experiments import paper as experiments
 
-    err = Console(stderr=True)
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
-        TimeElapsedColumn(),
-    )
-    with (
-        Progress(*columns, console=err, transient=True) as bar,
-        warnings.catch_warnings(record=True) as caught,
-    ):
-        warnings.simplefilter("always")
-        task = bar.add_task(STAGES[0], total=None)
-
-        def stage(name: str) -> None:
-            bar.update(task, description=name, total=None, completed=0)
-
-        def progress(done: int, total: int) -> None:
-            bar.update(task, total=total, completed=done)
-
-        summary = run_paper(motions, out, duration=duration, stage=stage, progress=progress)
-    summary["warnings"] = sorted({str(w.message) for w in caught})
+    with collect_warnings() as caught:
+        summary = _run_with_progress(
+            lambda stage, progress: experiments.run_paper(
+                motions, out, duration=duration, stage=stage, progress=progress
+            ),
+            experiments.STAGES,
+        )
+    print_warnings(caught)
+    summary["warnings"] = warning_messages(caught)
     if json:
         print_json(summary)
         return
-    _print_summary(Console(), summary)
+    _print_summary(stdout_console(), summary)
 
 
 def _print_rows(console: Console, title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]]) -> None:
@@ -83,33 +190,94 @@ def _print_rows(console: Console, title: str, columns: tuple[str, ...], rows: li
     for col in columns:
         table.add_column(col, justify="right")
     for row in rows:
-        table.add_row(*row)
+        table.add_row(*(escape(cell) for cell in row))
     console.print(table)
+
+
+def _status(row: dict) -> str:
+    """``"ok"``, ``"aborted"`` or ``"diverged"`` (also from the older ``diverged`` flag)."""
+    return row.get("status") or ("diverged" if row.get("diverged") else "ok")
+
+
+def _why_not_ok(row: dict) -> str:
+    """``"aborted at t = 12.34 s: stroke limit"`` or ``"diverged"`` for a row that is not ok.
+
+    Examples
+    --------
+    >>> _why_not_ok({"status": "aborted", "abort": {"limit": "stroke", "time_s": 12.341}})
+    'aborted at t = 12.34 s: stroke limit'
+    >>> _why_not_ok({"diverged": True})
+    'diverged'
+    """
+    abort = row.get("abort")
+    if _status(row) == "aborted" and abort:
+        time_s = abort.get("time_s")
+        when = "" if time_s is None else f" at t = {time_s:.2f} s"
+        return f"aborted{when}: {abort.get('limit', 'a')} limit"
+    return _status(row)
+
+
+def _cell(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def table_limits_line(limits: dict) -> str:
+    """One line with the table limits of ``summary["table_limits"]``.
+
+    Examples
+    --------
+    >>> table_limits_line({"stroke_m": 0.05, "velocity_m_s": 0.3, "acceleration_m_s2": 9.81,
+    ...                    "valve_v": 10.0, "payload_kg": 200.0})
+    'table limits: stroke ±50 mm, velocity 0.3 m/s, acceleration 9.81 m/s², valve ±10 V, payload 200 kg'
+    """
+    parts = []
+    for key, label, scale, unit, sign in (
+        ("stroke_m", "stroke", 1e3, "mm", "±"),
+        ("velocity_m_s", "velocity", 1.0, "m/s", ""),
+        ("acceleration_m_s2", "acceleration", 1.0, "m/s²", ""),
+        ("valve_v", "valve", 1.0, "V", "±"),
+        ("payload_kg", "payload", 1.0, "kg", ""),
+    ):
+        if limits.get(key) is not None:
+            parts.append(f"{label} {sign}{scale * limits[key]:g} {unit}")
+    return "table limits: " + ", ".join(parts)
 
 
 def _print_summary(console: Console, s: dict) -> None:
     for key, m in s["motions"].items():
-        console.print(f"{key}: {m['name']} ({m['source']})")
+        console.print(escape(f"{key}: {m['name']} ({m['source']})"))
     from stst.experiments.paper import paper_row
 
+    if s.get("table_limits"):
+        console.print(escape(table_limits_line(s["table_limits"])))
     for name, label in (
         ("table2", ("frequency_hz", "controller")),
         ("table3", ("controller", "compensation", "response")),
         ("table4", ("earthquake", "controller", "compensation", "response")),
     ):
+        rows = s[name]
+        with_status = name != "table2"
+        with_peak = any(r.get("peak_table_displacement_m") is not None for r in rows)
         table = Table(title=f"{name[:-1].title()} {name[-1]}: simulated beside the paper")
-        for col in (*label, "amp. dev. %", "paper", "corr. %", "paper"):
-            table.add_column(col, justify="right", overflow="fold")
-        for r in s[name]:
+        columns = (*label, *(("status",) if with_status else ()), "amp. dev. %", "paper", "corr. %", "paper")
+        for col in (*columns, *(("peak table d (mm)",) if with_peak else ())):
+            table.add_column(col, justify="right")
+        for r in rows:
             p = paper_row(name, r, s["paper"][name])
-            diverged = r.get("diverged", False)
-            table.add_row(
-                *(f"{r[k]:g}" if isinstance(r[k], float) else str(r[k]) for k in label),
-                "diverged" if diverged else f"{r['amplitude_deviation_pct']:.2f}",
+            ok = _status(r) == "ok"
+            cells = [_cell(r[k]) for k in label]
+            if with_status:
+                cells.append(_status(r))
+            cells += [
+                _fmt(r.get("amplitude_deviation_pct")) if ok else _why_not_ok(r),
                 _fmt(p.get("amplitude_deviation_pct")),
-                "diverged" if diverged else f"{r['correlation_pct']:.2f}",
+                _fmt(r.get("correlation_pct")) if ok else "—",
                 _fmt(p.get("correlation_pct")),
-            )
+            ]
+            if with_peak:
+                peak = r.get("peak_table_displacement_m")
+                cells.append("—" if peak is None else f"{1e3 * peak:.2f}")
+            table.add_row(*(escape(c) for c in cells))
         console.print(table)
     _print_rows(
         console,
@@ -120,8 +288,8 @@ def _print_summary(console: Console, s: dict) -> None:
                 r["earthquake"],
                 f"{r['tld_damping_ratio']:g}",
                 r["response"],
-                f"{r['amplitude_deviation_pct']:.2f}",
-                f"{r['correlation_pct']:.2f}",
+                _fmt(r.get("amplitude_deviation_pct")) if _status(r) == "ok" else _why_not_ok(r),
+                _fmt(r.get("correlation_pct")) if _status(r) == "ok" else "—",
             )
             for r in s["table4_tld_damping"]
         ],
@@ -150,17 +318,15 @@ def _print_summary(console: Console, s: dict) -> None:
                 r["table"],
                 r["targets"],
                 f"1/{round(1 / r['dt_s'])}",
-                f"{r['roof_displacement_nrmse_pct']:.2f}",
-                f"{r['roof_acceleration_nrmse_pct']:.2f}",
+                _fmt(r.get("roof_displacement_nrmse_pct")),
+                _fmt(r.get("roof_acceleration_nrmse_pct")),
             )
             for r in s["dt_study"]
         ],
     )
-    console.print(s["answer"])
-    for message in s.get("warnings", []):
-        console.print(f"warning: {message}", style="yellow")
+    console.print(escape(s["answer"]))
     report = next(f for f in s["files"] if f.endswith("report.html"))
-    console.print(f"report: {report} ({len(s['files'])} files written)")
+    console.print(escape(f"report: {report} ({len(s['files'])} files written)"))
 
 
 def _fmt(value) -> str:
@@ -194,4 +360,4 @@ def sine(json: bool = typer.Option(False, "--json", help="Print one JSON object.
             f"{r['correlation_pct']:.2f} | {_fmt(p['correlation_pct'])}",
             f"{r['delay_ms']:.2f} | {_fmt(p['delay_ms'])}",
         )
-    Console().print(table)
+    stdout_console().print(table)

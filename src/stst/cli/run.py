@@ -6,12 +6,20 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import (
+    app,
+    check_output_folder,
+    collect_warnings,
+    print_json,
+    print_warnings,
+    stderr_console,
+    stdout_console,
+    user_errors,
+)
 from stst.errors import ParameterError
 
 FORMATS = ("h5", "csv", "mat")
@@ -115,35 +123,38 @@ def run_command(
     from stst.config import build, load_config
 
     formats = parse_formats(format)
-    test = build(load_config(config))
-    if progress:
-        bar = Progress(
-            TextColumn(f"[bold]{config.stem}[/bold]"),
-            BarColumn(),
-            TextColumn("{task.percentage:>5.1f} %"),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-            transient=True,
-        )
-        with bar:
-            task = bar.add_task("run", total=None)
+    check_output_folder("out", out)
+    with collect_warnings() as caught:
+        test = build(load_config(config))
+        if progress:
+            bar = Progress(
+                TextColumn(f"[bold]{escape(config.stem)}[/bold]"),
+                BarColumn(),
+                TextColumn("{task.percentage:>5.1f} %"),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                console=stderr_console(),
+                transient=True,
+            )
+            with bar:
+                task = bar.add_task("run", total=None)
 
-            def report(done: int, total: int) -> None:
-                bar.update(task, completed=done, total=total)
+                def report(done: int, total: int) -> None:
+                    bar.update(task, completed=done, total=total)
 
-            result = test.run(report)
-    else:
-        result = test.run()
+                result = test.run(report)
+        else:
+            result = test.run()
+    print_warnings(caught)
     written = save_result(result, out, config.stem, formats)
     summary = result.summary
     if json:
         print_json({"summary": summary, "files": [str(p) for p in written]})
         return
-    console = Console()
+    console = stdout_console()
     kind = "STST (hybrid)" if summary["kind"] == "stst" else "STT (whole structure)"
     console.print(
-        f"[bold]{config.name}[/bold]: {kind}, {summary['duration_s']:g} s, "
+        f"[bold]{escape(config.name)}[/bold]: {kind}, {summary['duration_s']:g} s, "
         f"PGA {summary['motion_pga_m_s2']:.3f} m/s²"
     )
     peaks = Table("peak", "value")

@@ -7,10 +7,17 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import (
+    app,
+    check_output_file,
+    collect_warnings,
+    print_json,
+    print_warnings,
+    stdout_console,
+    user_errors,
+)
 
 TABLES = ("ideal", "pid", "pid-vff", "tvcm-vpf")
 
@@ -40,6 +47,8 @@ def stability(
     from stst.table import PAPER_FS_HZ, paper_table
 
     check_choice("table", table, TABLES)
+    if png is not None:
+        check_output_file("png", png)
     latencies = latency or [0, 2, 4, 8, 12, 16]
     ratios = damping or [0.005, 0.01, 0.02, 0.05]
     options = {"profile": profile}
@@ -49,20 +58,22 @@ def stability(
         )
     elif lead:
         options["lead_s"] = lead
-    grid = stability_map(
-        paper_frame(),
-        lambda z: LinearTLD(paper_tank(), n_modes=5, damping_ratios=z),
-        24,
-        PAPER_DT_S,
-        latencies,
-        ratios,
-        **options,
-    )
-    rate = np.log(grid) * PAPER_FS_HZ
-    if png is not None:
-        from stst.plots import save, stability_figure
+    with collect_warnings() as caught:
+        grid = stability_map(
+            paper_frame(),
+            lambda z: LinearTLD(paper_tank(), n_modes=5, damping_ratios=z),
+            24,
+            PAPER_DT_S,
+            latencies,
+            ratios,
+            **options,
+        )
+        rate = np.log(grid) * PAPER_FS_HZ
+        if png is not None:
+            from stst.plots import save, stability_figure
 
-        save(stability_figure(latencies, ratios, rate, title=f"STST loop stability, {table}"), png)
+            save(stability_figure(latencies, ratios, rate, title=f"STST loop stability, {table}"), png)
+    print_warnings(caught)
     if json:
         print_json(
             {
@@ -79,4 +90,4 @@ def stability(
         out.add_column(f"ζ = {100 * z:g} %", justify="right")
     for L, row in zip(latencies, rate, strict=True):
         out.add_row(str(L), *(f"[red]{r:+.3f}[/red]" if r > 0 else f"{r:+.3f}" for r in row))
-    Console().print(out)
+    stdout_console().print(out)

@@ -7,10 +7,10 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
-from stst.cli._app import app, print_json, user_errors
+from stst.cli._app import app, print_json, stdout_console, user_errors
 from stst.errors import check_choice, check_positive
 from stst.specimens import NSDTLD, LinearTLD, ModelValidityWarning, ShallowWaterTLD, paper_tank
 from stst.structure import paper_frame
@@ -105,13 +105,13 @@ def tld(
     if json:
         print_json(summary)
         return
-    console = Console()
+    console = stdout_console()
     console.print(
         f"[bold]TLD model {model}[/bold]: water {summary['water_mass_kg']:.3f} kg per tank, "
         f"{PROTOTYPE_TANKS} tanks = {100 * summary['mass_ratio']:.2f} % of the frame "
         f"({summary['frame_mass_kg']:.1f} kg)"
     )
-    modes = Table("mode", "ω [rad/s]", "f [Hz]", "m_n/m_w", "ζ [%]")
+    modes = Table("mode", "ω \\[rad/s]", "f \\[Hz]", "m_n/m_w", "ζ \\[%]")
     for i, (w, mu, z) in enumerate(
         zip(
             summary["frequencies_rad_s"],
@@ -122,9 +122,9 @@ def tld(
     ):
         modes.add_row(str(i + 1), f"{w:.3f}", f"{w / (2 * np.pi):.3f}", f"{mu:.4f}", f"{100 * z:.3f}")
     console.print(modes)
-    response = Table("f [Hz]", "|F/(m_w a)|", "phase [°]")
+    response = Table("f \\[Hz]", "|F/(m_w a)|", "phase \\[°]")
     for row in summary["frequency_response"]:
         response.add_row(f"{row['frequency_hz']:.2f}", f"{row['force_ratio']:.4f}", f"{row['phase_deg']:.1f}")
     console.print(response)
     for text in summary["warnings"]:
-        console.print(f"[yellow]warning:[/yellow] {text}")
+        console.print(f"[yellow]warning:[/yellow] {escape(text)}")

@@ -1,0 +1,150 @@
+"""Output paths are checked before anything runs: a file, a file as parent, a read-only folder."""
+
+from __future__ import annotations
+
+import errno
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import stst.cli._app as cli_app
+from stst.cli import app
+from stst.cli._app import check_output_file, check_output_folder
+from stst.errors import ParameterError
+
+runner = CliRunner()
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _must_not_run(*args, **kwargs):
+    raise AssertionError("the run started although its output cannot be written")
+
+
+def _read_only(folder):
+    raise OSError(errno.EROFS, "Read-only file system", str(folder))
+
+
+def _error_lines(result) -> list[str]:
+    return [line for line in result.stderr.splitlines() if line.strip()]
+
+
+def test_run_out_an_existing_file_fails_fast_in_a_fresh_process(tmp_path):
+    target = tmp_path / "results"
+    target.write_text("not a folder")
+    start = time.perf_counter()
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from stst.cli import main; main()",
+            "run",
+            str(EXAMPLES / "paper_stst_tvc.toml"),
+            "--out",
+            str(target),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "COLUMNS": "200"},
+    )
+    assert time.perf_counter() - start < 10
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines == [f"error: out: expected a writable folder, got '{target}' (is a file)"]
+    assert proc.stdout == ""
+    assert target.read_text() == "not a folder"
+
+
+def test_run_out_an_existing_file_starts_no_simulation(tmp_path, monkeypatch):
+    import stst.config
+
+    monkeypatch.setattr(stst.config, "build", _must_not_run)
+    target = tmp_path / "file.h5"
+    target.write_text("x")
+    result = runner.invoke(app, ["run", str(EXAMPLES / "paper_stst_tvc.toml"), "--out", str(target)])
+    assert result.exit_code == 2
+    assert _error_lines(result) == [f"error: out: expected a writable folder, got '{target}' (is a file)"]
+
+
+def test_run_out_below_a_file_is_refused(tmp_path):
+    parent = tmp_path / "file"
+    parent.write_text("x")
+    result = runner.invoke(app, ["run", str(EXAMPLES / "paper_stst_tvc.toml"), "--out", str(parent / "sub")])
+    assert result.exit_code == 2
+    (line,) = _error_lines(result)
+    assert line.startswith("error: out: expected a writable folder") and "is a file" in line
+
+
+def test_paper_out_on_a_read_only_file_system_starts_no_simulation(tmp_path, monkeypatch):
+    import stst.experiments.paper
+
+    monkeypatch.setattr(stst.experiments.paper, "run_paper", _must_not_run)
+    monkeypatch.setattr(cli_app, "_probe", _read_only)
+    start = time.perf_counter()
+    result = runner.invoke(app, ["paper", "--out", str(tmp_path / "new"), "--duration", "1"])
+    assert time.perf_counter() - start < 10
+    assert result.exit_code == 2
+    (line,) = _error_lines(result)
+    assert line.startswith(f"error: out: expected a writable folder, got '{tmp_path / 'new'}'")
+    assert "read-only file system" in line
+    assert not (tmp_path / "new").exists()
+
+
+def test_paper_out_an_existing_file_starts_no_simulation(tmp_path, monkeypatch):
+    import stst.experiments.paper
+
+    monkeypatch.setattr(stst.experiments.paper, "run_paper", _must_not_run)
+    target = tmp_path / "report"
+    target.write_text("x")
+    result = runner.invoke(app, ["paper", "--out", str(target)])
+    assert result.exit_code == 2
+    assert _error_lines(result) == [f"error: out: expected a writable folder, got '{target}' (is a file)"]
+
+
+def test_stability_png_checked_before_the_map(tmp_path, monkeypatch):
+    import stst.stability
+
+    monkeypatch.setattr(stst.stability, "stability_map", _must_not_run)
+    result = runner.invoke(app, ["stability", "--png", str(tmp_path)])
+    assert result.exit_code == 2
+    assert _error_lines(result) == [
+        f"error: png: expected a writable file path, got '{tmp_path}' (is a folder)"
+    ]
+    monkeypatch.setattr(cli_app, "_probe", _read_only)
+    result = runner.invoke(app, ["stability", "--png", str(tmp_path / "map.png")])
+    assert result.exit_code == 2
+    (line,) = _error_lines(result)
+    assert line.startswith("error: png: expected a writable file path") and "read-only file system" in line
+
+
+@pytest.mark.parametrize(
+    ("code", "why"), [(errno.EROFS, "read-only file system"), (errno.EACCES, "permission denied")]
+)
+def test_probe_errors_are_named(tmp_path, monkeypatch, code, why):
+    def probe(folder):
+        raise OSError(code, os.strerror(code), str(folder))
+
+    monkeypatch.setattr(cli_app, "_probe", probe)
+    with pytest.raises(ParameterError, match=why) as err:
+        check_output_folder("out", tmp_path)
+    assert str(err.value).startswith(f"out: expected a writable folder, got '{tmp_path}'")
+    with pytest.raises(ParameterError, match=why):
+        check_output_file("png", tmp_path / "a" / "b.png")
+
+
+def test_the_probe_is_made_in_the_nearest_existing_folder_and_removed(tmp_path, monkeypatch):
+    seen = []
+    real = cli_app._probe
+    monkeypatch.setattr(cli_app, "_probe", lambda folder: (seen.append(folder), real(folder)))
+    assert check_output_folder("out", tmp_path / "a" / "b") == tmp_path / "a" / "b"
+    assert check_output_file("png", tmp_path / "c" / "map.png") == tmp_path / "c" / "map.png"
+    assert seen == [tmp_path, tmp_path]
+    assert list(tmp_path.iterdir()) == []  # nothing created, probe removed
+    existing = tmp_path / "old.png"
+    existing.write_text("x")
+    assert check_output_file("png", existing) == existing and existing.read_text() == "x"
