@@ -18,6 +18,12 @@ and optionally the PID gain Kp stay positive). The result reports every
 residual, the parameters' standard errors (from the Jacobian) and, for each
 parameter, the datum that carries most of the information on it.
 
+The result also says what the data could *not* identify
+(:func:`assess_identifiability`): a parameter that ended at a bound of the fit,
+parameters that a singular or ill-conditioned Jacobian cannot separate, and
+parameters whose relative standard error exceeds 100 %. Sine-table rows with
+NaN (missing) values are listed in :attr:`Calibration.nan_rows` and in a warning.
+
 Examples
 --------
 >>> from stst.table import PlantParameters
@@ -60,7 +66,13 @@ __all__ = [
     "SlowPoleDatum",
     "Residual",
     "Calibration",
+    "Identifiability",
     "PLANT_PARAMETERS",
+    "BOUND_RTOL",
+    "RANK_RTOL",
+    "CONDITION_LIMIT",
+    "MAX_RELATIVE_STD_ERROR",
+    "assess_identifiability",
     "calibrate_sine",
     "sine_residuals",
     "calibrate_history",
@@ -74,7 +86,26 @@ PLANT_PARAMETERS = ("kv", "omega0", "xi0")
 _LOG_MARGIN_SIGMA = 0.01
 """σ of the one-sided gain-margin datum, in log (1 %)."""
 
+BOUND_RTOL = 1e-3
+"""A parameter within this relative distance of a bound of the fit ended at the bound."""
+
+RANK_RTOL = 1e-8
+"""Singular values of the Jacobian below this fraction of the largest count as zero.
+
+The Jacobian is a forward-difference one, accurate to about √eps ≈ 1.5e-8 relative.
+"""
+
+CONDITION_LIMIT = 1e6
+"""A Jacobian direction weaker than 1/CONDITION_LIMIT of the strongest is ill-conditioned."""
+
+MAX_RELATIVE_STD_ERROR = 1.0
+"""A parameter with a larger relative standard error (100 %) is not identifiable."""
+
+_WEAK_SHARE = 0.1
+"""A parameter takes part in a null or weak Jacobian direction when its share exceeds this."""
+
 TABLE_COLUMNS = ("frequency_hz", "amplitude_ratio", "delay_ms")
+_SINE_CSV_COLUMNS = (*TABLE_COLUMNS, "amplitude_sigma", "delay_sigma_ms")
 HISTORY_COLUMNS = ("time_s", "command", "response")
 
 
@@ -151,15 +182,18 @@ class SineTestData:
         >>> SineTestData.from_csv(p).delay_s.tolist()
         [0.048]
         """
+        path = Path(path)
         frame = _read_csv(path, TABLE_COLUMNS)
-        sigma_a = frame["amplitude_sigma"].to_numpy(float) if "amplitude_sigma" in frame else 0.01
-        sigma_d = frame["delay_sigma_ms"].to_numpy(float) / 1e3 if "delay_sigma_ms" in frame else 1e-3
+        column = {name: _csv_column(frame, name, path) for name in frame.columns if name in _SINE_CSV_COLUMNS}
+        for name in ("frequency_hz", "amplitude_sigma", "delay_sigma_ms"):
+            if name in column:
+                _refuse_nan_rows(name, column[name], path)
         return cls(
-            frame["frequency_hz"].to_numpy(float),
-            frame["amplitude_ratio"].to_numpy(float),
-            frame["delay_ms"].to_numpy(float) / 1e3,
-            sigma_a,
-            sigma_d,
+            column["frequency_hz"],
+            column["amplitude_ratio"],
+            column["delay_ms"] / 1e3,
+            column["amplitude_sigma"] if "amplitude_sigma" in column else 0.01,
+            column["delay_sigma_ms"] / 1e3 if "delay_sigma_ms" in column else 1e-3,
         )
 
 
@@ -274,6 +308,226 @@ class Residual:
 
 
 @dataclass(frozen=True)
+class Identifiability:
+    """What the Jacobian at the solution says about each fitted parameter.
+
+    Made by :func:`assess_identifiability`; every number refers to the
+    σ-normalised residuals r and the log-parameters x = log p of the fit.
+
+    Attributes
+    ----------
+    std_errors : dict
+        Standard error of each parameter, in its own unit: p·σ(log p) from the
+        covariance s²(JᵀJ)⁻¹ with s² = Σr²/(m − n); ``inf`` for a parameter in
+        the null space of a rank-deficient J. With m ≤ n (no degrees of freedom)
+        s² = 1, i.e. the data's stated σ.
+    relative_std_errors : dict
+        Standard error / value.
+    identifiable : dict
+        ``True`` or ``False`` per parameter.
+    reasons : dict
+        For each parameter that is not identifiable, why (the text names it).
+    causes : dict
+        For each parameter that is not identifiable, the rule that failed:
+        ``'bound'``, ``'singular'``, ``'ill-conditioned'`` or ``'std_error'``.
+    at_bound : dict
+        ``'lower'`` or ``'upper'`` for each parameter that ended at a bound.
+    condition_number : float
+        Largest over smallest singular value of J (``inf`` when one is zero,
+        e.g. fewer data than parameters).
+    jacobian_rank : int
+        Singular values above :data:`RANK_RTOL` times the largest.
+    residual_variance : float
+        s² = Σr²/(m − n), NaN when m ≤ n.
+    notes : list of str
+        Remarks on the whole fit (no degrees of freedom, ill-conditioning).
+
+    Examples
+    --------
+    >>> check = assess_identifiability(np.eye(2), [0.1, -0.1], {"a": 1.0, "b": 2.0})
+    >>> check.identifiable, check.jacobian_rank
+    ({'a': True, 'b': True}, 2)
+    """
+
+    std_errors: dict[str, float]
+    relative_std_errors: dict[str, float]
+    identifiable: dict[str, bool]
+    reasons: dict[str, str]
+    causes: dict[str, str]
+    at_bound: dict[str, str]
+    condition_number: float
+    jacobian_rank: int
+    residual_variance: float
+    notes: list[str] = field(default_factory=list)
+
+
+def _num(value: float) -> str:
+    text = f"{value:.6g}"
+    return text if any(c in text for c in ".einf") else text + ".0"
+
+
+def _and(names) -> str:
+    names = list(names)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def assess_identifiability(jac, residuals, values, bounds=None) -> Identifiability:
+    """Judge which fitted parameters the data identify, from the Jacobian at the solution.
+
+    A parameter is *not identifiable* when (first reason that applies):
+
+    1. it ended at, or within :data:`BOUND_RTOL` (relative) of, a bound;
+    2. J is rank-deficient (singular values ≤ :data:`RANK_RTOL` times the
+       largest) and the parameter has a share > 0.1 in the null space: the data
+       do not depend on it, or cannot separate it from other parameters;
+    3. its relative standard error exceeds :data:`MAX_RELATIVE_STD_ERROR` (100 %),
+       computed with s² = Σr²/(m − n) and also with the stated σ (s² = 1), so
+       that exact (noise-free) data do not make a poorly informed parameter
+       look identified. A condition number above :data:`CONDITION_LIMIT` is
+       named in the reason (ill-conditioned fit).
+
+    The covariance of the log-parameters is s²(JᵀJ)⁻¹, taken from the SVD
+    J = U S Vᵀ as s² V S⁻² Vᵀ (Seber & Wild, *Nonlinear Regression*, 1989, §2.1;
+    the rank from the SVD as in Golub & Van Loan, *Matrix Computations*, §5.5).
+
+    Parameters
+    ----------
+    jac : array_like, shape (m, n)
+        Jacobian of the σ-normalised residuals with respect to the
+        log-parameters, one column per entry of ``values``.
+    residuals : array_like, shape (m,)
+        σ-normalised residuals at the solution.
+    values : dict
+        Fitted parameter values (> 0) by name, in the column order of ``jac``.
+    bounds : dict, optional
+        ``(low, high)`` of the fit for each name (parameter units).
+
+    Returns
+    -------
+    Identifiability
+
+    Examples
+    --------
+    The second parameter has no effect on the data:
+
+    >>> check = assess_identifiability([[2.0, 0.0], [1.0, 0.0], [0.5, 0.0]], [0.1, -0.2, 0.1],
+    ...                                {"kv": 34.0, "xi0": 0.1})
+    >>> check.identifiable
+    {'kv': True, 'xi0': False}
+    >>> check.reasons["xi0"]
+    'Jacobian rank 1 of 2: the data do not depend on xi0'
+    >>> assess_identifiability([[1.0]], [0.0], {"xi0": 1.0}, {"xi0": (1e-4, 1.0)}).reasons
+    {'xi0': 'xi0 ended at its upper bound 1.0'}
+    """
+    if not isinstance(values, dict) or not values:
+        raise ParameterError("values", "a non-empty dict of fitted values by name", values)
+    names = [str(k) for k in values]
+    n = len(names)
+    p = np.array([float(v) for v in values.values()])
+    if not np.all(np.isfinite(p)) or np.any(p <= 0):
+        raise ParameterError(
+            "values", "finite values > 0 (the fit is in log-parameters)", Described(f"{values}")
+        )
+    J = check_finite_array("jac", jac, ndim=2)
+    if J.shape[1] != n:
+        raise ParameterError("jac", f"an (m, {n}) array, one column per value", Described(f"shape {J.shape}"))
+    m = J.shape[0]
+    r = check_finite_array("residuals", residuals, shape=(m,))
+    bounds = {} if bounds is None else dict(bounds)
+
+    at_bound: dict[str, str] = {}
+    reasons: dict[str, str] = {}
+    causes: dict[str, str] = {}
+    for name, v in zip(names, p, strict=True):
+        if name not in bounds:
+            continue
+        low, high = (float(b) for b in bounds[name])
+        for side, b in (("lower", low), ("upper", high)):
+            if abs(v - b) <= BOUND_RTOL * abs(b):
+                at_bound[name] = side
+                reasons[name] = f"{name} ended at its {side} bound {_num(b)}"
+                causes[name] = "bound"
+                break
+
+    _, sv, vt = np.linalg.svd(J, full_matrices=True)
+    s = np.zeros(n)
+    s[: sv.size] = sv
+    v_dirs = vt.T  # column k: direction of singular value s[k]
+    null = s <= RANK_RTOL * s[0]
+    rank = int(np.count_nonzero(~null))
+    cond = math.inf if s[-1] == 0 else float(s[0] / s[-1])
+    weak = ~null & (s < s[0] / CONDITION_LIMIT)
+    in_null = np.linalg.norm(v_dirs[:, null], axis=1) > _WEAK_SHARE
+    in_weak = np.linalg.norm(v_dirs[:, weak], axis=1) > _WEAK_SHARE
+    var = np.sum(v_dirs[:, ~null] ** 2 / s[~null] ** 2, axis=1)  # of log p, stated σ
+    var[in_null] = math.inf
+
+    notes: list[str] = []
+    dof = m - n
+    if dof > 0:
+        s2 = float(r @ r) / dof
+        scale = s2
+    else:
+        s2, scale = math.nan, 1.0
+        notes.append(
+            f"{m} data for {n} parameters: no residual degrees of freedom, "
+            "so the standard errors use the data's stated σ"
+        )
+    rel = np.where(np.isinf(var), math.inf, np.sqrt(scale * np.where(np.isinf(var), 0.0, var)))
+    rel_check = np.sqrt(max(scale, 1.0) * var)
+
+    null_names = [k for k, flag in zip(names, in_null, strict=True) if flag]
+    weak_names = [k for k, flag in zip(names, in_weak, strict=True) if flag]
+    for j, name in enumerate(names):
+        if name in reasons:
+            continue
+        if in_null[j]:
+            what = (
+                f"the data do not depend on {name}"
+                if len(null_names) == 1
+                else f"{_and(null_names)} cannot be separated"
+            )
+            reasons[name] = f"Jacobian rank {rank} of {n}: {what}"
+            causes[name] = "singular"
+        elif rel_check[j] > MAX_RELATIVE_STD_ERROR:
+            text = f"{name} has a relative standard error of {100 * rel_check[j]:.3g} %"
+            if rel[j] <= MAX_RELATIVE_STD_ERROR:
+                text += " with the data's stated σ"
+            if in_weak[j]:
+                others = [k for k in weak_names if k != name]
+                text += f" (ill-conditioned fit, condition number {cond:.3g}"
+                text += f": not separable from {_and(others)})" if others else ")"
+            reasons[name] = text
+            causes[name] = "ill-conditioned" if in_weak[j] else "std_error"
+    free = [k for k in names if k not in reasons]
+    if at_bound and free:
+        notes.append(
+            f"{_and(free)} {'was' if len(free) == 1 else 'were'} estimated with {_and(at_bound)} at the bound"
+        )
+    if any(k not in reasons for k in weak_names):
+        notes.append(
+            f"ill-conditioned fit (condition number {cond:.3g}): {_and(weak_names)} are nearly "
+            "inseparable and their estimates are sensitive to the data"
+        )
+    return Identifiability(
+        std_errors={k: float(p[j] * rel[j]) for j, k in enumerate(names)},
+        relative_std_errors={k: float(rel[j]) for j, k in enumerate(names)},
+        identifiable={k: k not in reasons for k in names},
+        reasons={k: reasons[k] for k in names if k in reasons},
+        causes={k: causes[k] for k in names if k in causes},
+        at_bound=at_bound,
+        condition_number=cond,
+        jacobian_rank=rank,
+        residual_variance=s2,
+        notes=notes,
+    )
+
+
+def _finite_or_none(value):
+    return value if isinstance(value, float) and math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
 class Calibration:
     """Result of a calibration.
 
@@ -285,8 +539,10 @@ class Calibration:
         Fitted PID gains (when Kp was fitted).
     parameters : dict
         Fitted values by name (kv [(mm/s)/V], omega0 [rad/s], xi0, kp [V/mm]).
+        Check :attr:`identifiable` before using one.
     std_errors : dict
-        Standard errors from (JᵀJ)⁻¹ with σ-normalised residuals.
+        Standard errors, s²(JᵀJ)⁻¹ with s² = Σr²/(m − n) of the σ-normalised
+        residuals (see :class:`Identifiability`).
     pinned_by : dict
         For each parameter, the datum with the largest share of its information.
     residuals : list of Residual
@@ -298,12 +554,34 @@ class Calibration:
     predictions : list of Residual, optional
         Data *not* fitted, compared with the fitted model (default none);
         ``normalised`` uses the datum's σ as a residual would.
+    identifiable : dict, optional
+        ``True``/``False`` per fitted parameter (default empty: not assessed).
+    reasons : dict, optional
+        Why each unidentifiable parameter is so (names the parameter).
+    causes : dict, optional
+        The failed rule per unidentifiable parameter (see :class:`Identifiability`).
+    warnings : list of str, optional
+        Every warning on the fit, each once: NaN rows, the reasons, notes.
+    relative_std_errors : dict, optional
+    at_bound : dict, optional
+        ``'lower'``/``'upper'`` per parameter that ended at a bound of the fit.
+    condition_number : float, optional
+        Of the Jacobian (σ-normalised residuals vs log-parameters).
+    jacobian_rank : int or None, optional
+    residual_variance : float, optional
+        s² (NaN when there are no more data than parameters).
+    nan_rows : list of dict, optional
+        Sine-table rows with NaN values: ``experiment`` and ``row`` (from 1;
+        row 1 is the first data row of a CSV), ``frequency_hz``, ``missing``
+        (the NaN columns) and ``fitted`` (whether any value of the row was fitted).
 
     Examples
     --------
     >>> c = Calibration(PlantParameters(1.0, 1.0, 0.5), None, {}, {}, {}, [], 0.0, True)
     >>> c.to_dict()["plant"]
     {'kv': 1.0, 'omega0': 1.0, 'xi0': 0.5}
+    >>> c.all_identifiable, c.none_identifiable
+    (True, False)
     """
 
     plant: PlantParameters
@@ -315,9 +593,63 @@ class Calibration:
     rms_normalised: float
     success: bool
     predictions: list[Residual] = field(default_factory=list)
+    identifiable: dict[str, bool] = field(default_factory=dict)
+    reasons: dict[str, str] = field(default_factory=dict)
+    causes: dict[str, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    relative_std_errors: dict[str, float] = field(default_factory=dict)
+    at_bound: dict[str, str] = field(default_factory=dict)
+    condition_number: float = math.nan
+    jacobian_rank: int | None = None
+    residual_variance: float = math.nan
+    nan_rows: list[dict] = field(default_factory=list)
+
+    @property
+    def all_identifiable(self) -> bool:
+        """Whether every fitted parameter is identifiable (``True`` when not assessed).
+
+        Examples
+        --------
+        >>> c = Calibration(PlantParameters(1.0, 1.0, 0.5), None, {}, {}, {}, [], 0.0, True,
+        ...                 identifiable={"kv": True, "xi0": False})
+        >>> c.all_identifiable
+        False
+        """
+        return all(self.identifiable.values())
+
+    @property
+    def none_identifiable(self) -> bool:
+        """Whether no fitted parameter at all is identifiable.
+
+        Examples
+        --------
+        >>> c = Calibration(PlantParameters(1.0, 1.0, 0.5), None, {}, {}, {}, [], 0.0, True,
+        ...                 identifiable={"kv": False, "xi0": False})
+        >>> c.none_identifiable
+        True
+        """
+        return bool(self.identifiable) and not any(self.identifiable.values())
+
+    @property
+    def reason(self) -> str | None:
+        """The reasons of all unidentifiable parameters in one line, or ``None``.
+
+        Examples
+        --------
+        >>> c = Calibration(PlantParameters(1.0, 1.0, 0.5), None, {}, {}, {}, [], 0.0, True,
+        ...                 identifiable={"xi0": False}, reasons={"xi0": "xi0 ended at its upper bound 1.0"})
+        >>> c.reason
+        'xi0 ended at its upper bound 1.0'
+        """
+        texts = list(dict.fromkeys(self.reasons.values()))
+        return "; ".join(texts) if texts else None
 
     def to_dict(self) -> dict:
         """A JSON-ready dict of the result.
+
+        ``identifiable`` and ``reason`` are the overall verdict (every fitted
+        parameter identifiable; why not); ``parameter_checks`` has them per
+        parameter. Non-finite standard errors are written as ``None``.
 
         Returns
         -------
@@ -326,19 +658,42 @@ class Calibration:
         Examples
         --------
         >>> c = Calibration(PlantParameters(1.0, 1.0, 0.5), None, {}, {}, {}, [], 0.0, True)
-        >>> sorted(c.to_dict())[:3]
-        ['parameters', 'pid_gains', 'pinned_by']
+        >>> sorted(c.to_dict())[:4]
+        ['at_bound', 'condition_number', 'identifiable', 'jacobian_rank']
+        >>> c.to_dict()["identifiable"], c.to_dict()["reason"]
+        (True, None)
         """
+        checks = {
+            name: {
+                "identifiable": self.identifiable.get(name, True),
+                "reason": self.reasons.get(name),
+                "cause": self.causes.get(name),
+                "at_bound": self.at_bound.get(name),
+                "value": value,
+                "std_error": _finite_or_none(self.std_errors.get(name)),
+                "relative_std_error": _finite_or_none(self.relative_std_errors.get(name)),
+            }
+            for name, value in self.parameters.items()
+        }
         return {
             "plant": self.plant.to_dict(),
             "pid_gains": None if self.pid_gains is None else self.pid_gains.to_dict(),
             "parameters": dict(self.parameters),
-            "std_errors": dict(self.std_errors),
+            "std_errors": {k: _finite_or_none(v) for k, v in self.std_errors.items()},
             "pinned_by": dict(self.pinned_by),
             "residuals": [r.to_dict() for r in self.residuals],
             "rms_normalised": self.rms_normalised,
             "success": self.success,
             "predictions": [r.to_dict() for r in self.predictions],
+            "identifiable": self.all_identifiable,
+            "reason": self.reason,
+            "parameter_checks": checks,
+            "warnings": list(self.warnings),
+            "at_bound": dict(self.at_bound),
+            "condition_number": _finite_or_none(self.condition_number),
+            "jacobian_rank": self.jacobian_rank,
+            "residual_variance": _finite_or_none(self.residual_variance),
+            "nan_rows": [dict(r) for r in self.nan_rows],
         }
 
 
@@ -361,6 +716,32 @@ def _read_csv(path: str | Path, required: tuple[str, ...]) -> pd.DataFrame:
     if len(frame) == 0:
         raise ParameterError("file", "at least one data row", Described(f"{path.name}: no rows"))
     return frame
+
+
+def _csv_column(frame: pd.DataFrame, name: str, path: Path) -> np.ndarray:
+    """A CSV column as floats (empty cells NaN); text that is not a number is refused."""
+    values = pd.to_numeric(frame[name], errors="coerce").to_numpy(float)
+    bad = np.flatnonzero(np.isnan(values) & frame[name].notna().to_numpy())
+    if bad.size:
+        k = int(bad[0])
+        raise ParameterError(
+            name, "numbers", Described(f"{frame[name].iloc[k]!r} in data row {k + 1} of {path.name}")
+        )
+    return values
+
+
+def _refuse_nan_rows(name: str, values: np.ndarray, path: Path) -> np.ndarray:
+    """Refuse a column that must be complete, naming every row (from 1, below the header) with NaN."""
+    bad = np.flatnonzero(~np.isfinite(values)) + 1
+    if bad.size:
+        shown = ", ".join(str(k) for k in bad[:10]) + (f" and {bad.size - 10} more" if bad.size > 10 else "")
+        rows = "row" if bad.size == 1 else "rows"
+        raise ParameterError(
+            name,
+            "a finite value in every row",
+            Described(f"NaN or Inf in data {rows} {shown} of {path.name}"),
+        )
+    return values
 
 
 def _check_fit(fit, fit_pid_kp: bool, experiments) -> tuple[str, ...]:
@@ -393,6 +774,7 @@ class _Model:
             "kp": (1e-6, 1e6),
         }
         self.x0 = np.log([np.clip(start[n], *bounds[n]) for n in names])
+        self.limits = {n: bounds[n] for n in names}
         self.bounds = (np.log([bounds[n][0] for n in names]), np.log([bounds[n][1] for n in names]))
 
     def values(self, x) -> dict[str, float]:
@@ -417,13 +799,50 @@ def _information_labels(jac: np.ndarray, labels: list[str], names) -> dict[str, 
     return {name: labels[int(np.argmax(share[:, j]))] for j, name in enumerate(names)}
 
 
-def _std_errors(jac: np.ndarray, values: dict[str, float]) -> dict[str, float]:
-    try:
-        cov = np.linalg.inv(jac.T @ jac)
-    except np.linalg.LinAlgError:
-        return {k: math.inf for k in values}
-    # the Jacobian is in log-parameters: σ(p) ≈ p·σ(log p)
-    return {k: v * math.sqrt(max(cov[j, j], 0.0)) for j, (k, v) in enumerate(values.items())}
+def _check_residuals(r: np.ndarray, labels: list[str], where: str) -> None:
+    """Refuse NaN/Inf residuals (a model the data cannot be compared with), naming the data."""
+    bad = np.flatnonzero(~np.isfinite(r))
+    if bad.size:
+        shown = ", ".join(labels[k] for k in bad[:5]) + (f" and {bad.size - 5} more" if bad.size > 5 else "")
+        raise ParameterError("data", f"finite model residuals {where}", Described(f"NaN or Inf for {shown}"))
+
+
+def _nan_row_report(experiments) -> tuple[list[dict], list[str]]:
+    """Rows of the sine tables with NaN values, and one warning per table that has some."""
+    rows: list[dict] = []
+    messages: list[str] = []
+    for i, e in enumerate(experiments):
+        d = e.data
+        found = []
+        for k in range(d.frequency_hz.size):
+            missing = [
+                q
+                for q, a in (("amplitude_ratio", d.amplitude_ratio), ("delay_ms", d.delay_s))
+                if np.isnan(a[k])
+            ]
+            if missing:
+                found.append(
+                    {
+                        "experiment": i + 1,
+                        "controller": e.controller,
+                        "row": k + 1,
+                        "frequency_hz": float(d.frequency_hz[k]),
+                        "missing": missing,
+                        "fitted": len(missing) < 2,
+                    }
+                )
+        if found:
+            table = "sine table" if len(experiments) == 1 else f"sine table {i + 1} ({e.controller})"
+            listed = ", ".join(
+                f"row {r['row']} ({r['frequency_hz']:g} Hz: {', '.join(r['missing'])})" for r in found
+            )
+            empty = [str(r["row"]) for r in found if not r["fitted"]]
+            text = f"NaN in {table} {listed}: those values were left out of the fit"
+            if empty:
+                text += f" (row {', '.join(empty)} gave no data at all)"
+            messages.append(text)
+            rows.extend(found)
+    return rows, messages
 
 
 def calibrate_sine(
@@ -508,8 +927,8 @@ def calibrate_sine(
             d = e.data
             ra = (ratio - d.amplitude_ratio) / d.amplitude_sigma
             rd = (delay - d.delay_s) / d.delay_sigma_s
-            parts.append(ra[~np.isnan(ra)])
-            parts.append(rd[~np.isnan(rd)])
+            parts.append(ra[~np.isnan(d.amplitude_ratio)])  # masks of the data: a NaN model stays NaN
+            parts.append(rd[~np.isnan(d.delay_s)])
         if slow_pole is not None:
             p = design_slow_pole(model.plant(x), slow_pole.gains)
             parts.append(np.array([(p - slow_pole.pole_rad_s) / slow_pole.sigma_rad_s]))
@@ -517,7 +936,23 @@ def calibrate_sine(
             parts.append(margin_residuals(x))
         return np.concatenate(parts)
 
+    # labels in the order of the residual vector (amplitudes, then delays, per experiment)
+    labels = []
+    for e in experiments:
+        d = e.data
+        for quantity, measured in (("amplitude_ratio", d.amplitude_ratio), ("delay_ms", d.delay_s)):
+            labels.extend(
+                f"{e.controller} {quantity} at {d.frequency_hz[k]:g} Hz"
+                for k in np.flatnonzero(~np.isnan(measured))
+            )
+    if slow_pole is not None:
+        labels.append("tvc slow_pole_rad_s")
+    if min_gain_margin is not None:
+        labels.extend("pid min_gain_margin" for _ in pid_experiments)
+    nan_rows, nan_warnings = _nan_row_report(experiments)
+    _check_residuals(residuals(model.x0), labels, "at the start of the fit")
     sol = scipy.optimize.least_squares(residuals, model.x0, bounds=model.bounds, x_scale=1.0)
+    _check_residuals(sol.fun, labels, "at the solution")
     rows = []
     for e, (ratio, delay) in zip(experiments, predict(sol.x), strict=True):
         rows.extend(_residual_rows(e, ratio, delay))
@@ -536,13 +971,8 @@ def calibrate_sine(
     if min_gain_margin is not None and pid_experiments:
         for gm, r in zip(margins(sol.x), margin_residuals(sol.x), strict=True):
             rows.append(Residual("pid", math.nan, "min_gain_margin", min_gain_margin, gm, float(r)))
-    # rows are in the order of the residual vector (amplitudes, then delays, per experiment)
-    labels = [
-        f"{r.controller} {r.quantity}" + ("" if math.isnan(r.frequency_hz) else f" at {r.frequency_hz:g} Hz")
-        for r in rows
-    ]
     values = model.values(sol.x)
-    return _result(model, sol, values, rows, labels, experiments)
+    return _result(model, sol, values, rows, labels, experiments, nan_rows, nan_warnings)
 
 
 def _residual_rows(e: SineExperiment, ratio: np.ndarray, delay: np.ndarray) -> list[Residual]:
@@ -602,21 +1032,35 @@ def sine_residuals(experiment: SineExperiment, plant: PlantParameters, fs: float
     return _residual_rows(experiment, ratio, delay)
 
 
-def _result(model, sol, values, rows, labels, experiments) -> Calibration:
+def _result(model, sol, values, rows, labels, experiments, nan_rows=(), nan_warnings=()) -> Calibration:
     pid = None
     if "kp" in model.names:
         base = next(e.gains for e in experiments if isinstance(e.gains, PIDGains))
         pid = replace(base, kp=values["kp"])
     normalised = np.asarray(sol.fun)
+    check = assess_identifiability(sol.jac, normalised, values, model.limits)
+    warnings = [*nan_warnings, *check.reasons.values(), *check.notes]
+    if not sol.success:
+        warnings.append(f"the optimiser did not converge: {sol.message}")
     return Calibration(
         plant=model.plant(sol.x),
         pid_gains=pid,
         parameters=values,
-        std_errors=_std_errors(sol.jac, values),
+        std_errors=check.std_errors,
         pinned_by=_information_labels(sol.jac, labels, model.names),
         residuals=rows,
         rms_normalised=float(np.sqrt(np.mean(normalised**2))),
         success=bool(sol.success),
+        identifiable=check.identifiable,
+        reasons=check.reasons,
+        causes=check.causes,
+        warnings=list(dict.fromkeys(warnings)),
+        relative_std_errors=check.relative_std_errors,
+        at_bound=check.at_bound,
+        condition_number=check.condition_number,
+        jacobian_rank=check.jacobian_rank,
+        residual_variance=check.residual_variance,
+        nan_rows=list(nan_rows),
     )
 
 
@@ -672,11 +1116,14 @@ def read_history_csv(path: str | Path, units: str = "mm") -> dict[str, np.ndarra
     """
     check_choice("units", units, LENGTH_UNITS)
     frame = _read_csv(path, HISTORY_COLUMNS)
-    out = {"time_s": check_finite_array("time_s", frame["time_s"].to_numpy(float), min_size=2)}
-    for name in ("command", "response", "command_velocity", "command_acceleration"):
+    path = Path(path)
+    columns = {}
+    for name in ("time_s", "command", "response", "command_velocity", "command_acceleration"):
         if name in frame:
-            values = check_finite_array(name, frame[name].to_numpy(float))
-            out[name] = length_to_si(values, units)
+            columns[name] = _refuse_nan_rows(name, _csv_column(frame, name, path), path)
+    out = {"time_s": check_finite_array("time_s", columns.pop("time_s"), min_size=2)}
+    for name, values in columns.items():
+        out[name] = length_to_si(check_finite_array(name, values), units)
     return out
 
 
@@ -768,7 +1215,10 @@ def calibrate_history(
     def residuals(x):
         return (simulate(x) - y_mm) / m_to_mm(sigma)
 
+    labels = [f"response at t = {k * dt:.4g} s" for k in range(n)]
+    _check_residuals(residuals(model.x0), labels, "at the start of the fit")
     sol = scipy.optimize.least_squares(residuals, model.x0, bounds=model.bounds)
+    _check_residuals(sol.fun, labels, "at the solution")
     err = simulate(sol.x) - y_mm
     rows = [
         Residual(
@@ -788,6 +1238,5 @@ def calibrate_history(
             float(np.max(np.abs(err)) / m_to_mm(sigma)),
         ),
     ]
-    labels = [f"response at t = {k * dt:.4g} s" for k in range(n)]
     values = model.values(sol.x)
     return _result(model, sol, values, rows, labels, [])
