@@ -125,15 +125,16 @@ def summary() -> dict:
             },
         ],
         "table4": [
-            # an older row: no status, a diverged flag
             {
                 "earthquake": "taft",
                 "controller": "tvcm-vpf",
                 "compensation": "none",
                 "response": "roof",
-                "amplitude_deviation_pct": 0.0,
-                "correlation_pct": 0.0,
-                "diverged": True,
+                "amplitude_deviation_pct": None,
+                "correlation_pct": None,
+                "status": "diverged",
+                "abort": None,
+                "peak_table_displacement_m": 0.02,
             },
             {
                 "earthquake": "el_centro",
@@ -142,6 +143,7 @@ def summary() -> dict:
                 "response": "roof",
                 "amplitude_deviation_pct": 2.5,
                 "correlation_pct": 99.5,
+                **ok,
             },
         ],
         "table4_tld_damping": [
@@ -151,6 +153,7 @@ def summary() -> dict:
                 "response": "roof",
                 "amplitude_deviation_pct": 1.0,
                 "correlation_pct": 99.0,
+                **ok,
             }
         ],
         "stability": [
@@ -173,7 +176,9 @@ def summary() -> dict:
         ],
         "answer": "Explicit targets win at every step [1/2048 s].",
         "paper": {"table2": [], "table3": [], "table4": []},
-        "files": ["out/fig7.png", "out/report.html"],
+        "files": ["fig7.png", "report.html"],
+        "notes": [],
+        "out": "out",
     }
 
 
@@ -186,8 +191,8 @@ def _printed(s: dict, width: int = PLAIN_WIDTH) -> str:
 def test_print_summary_shows_the_status_of_each_row():
     text = _printed(summary())
     assert "status" in text
-    assert "aborted at t = 12.34 s: stroke limit" in text
-    assert text.count("diverged") == 4  # status and metrics, of the new status and of the old flag
+    assert "aborted at t = 12.341 s: stroke limit" in text
+    assert text.count("diverged") == 4  # status and metrics of the two diverged rows
     assert "3.21" in text and "98.70" in text  # an ok row keeps its metrics
     assert "61.30" in text  # peak table displacement (mm) of the aborted row
     assert text.count("table limits:") == 1
@@ -195,23 +200,10 @@ def test_print_summary_shows_the_status_of_each_row():
     assert "[1/2048 s]" in text  # markup does not swallow brackets
 
 
-def test_print_summary_works_without_the_new_keys():
-    s = summary()
-    del s["table_limits"]
-    for row in s["table3"]:
-        for key in ("status", "abort", "peak_table_displacement_m"):
-            row.pop(key)
-        row["amplitude_deviation_pct"] = row["amplitude_deviation_pct"] or 1.0
-        row["correlation_pct"] = row["correlation_pct"] or 90.0
-    text = _printed(s)
-    assert "table limits" not in text and "aborted" not in text
-    assert "ok" in text and "diverged" in text
-
-
 # --------------------------------------------------------------------------- stst paper, run faked
 
 
-def _fake_run_paper(motions, out, *, duration=None, stage=None, progress=None):
+def _fake_run_paper(motions, out, *, duration=None, results="figures", stage=None, progress=None):
     from stst.experiments.paper import STAGES
 
     for name in STAGES:
@@ -271,7 +263,7 @@ def test_piped_tables_do_not_split_words(fake_paper, tmp_path):
     }
     for word in words:
         assert any(word in line for line in lines), f"{word!r} is split across lines"
-    assert "aborted at t = 12.34 s: stroke limit" in result.stdout
+    assert "aborted at t = 12.341 s: stroke limit" in result.stdout
 
 
 def test_overall_fraction_never_goes_back():

@@ -6,11 +6,15 @@ import json
 from pathlib import Path
 
 import h5py
+import numpy as np
+import pandas as pd
 import pytest
+import scipy.io
 from typer.testing import CliRunner
 
 import stst
 from stst.cli import app
+from stst.config import load_config, run_config
 from stst.hybrid import HybridTest
 from stst.results import load_hdf5
 
@@ -69,15 +73,49 @@ def test_json_and_all_formats(tmp_path):
     data = json.loads(result.stdout)
     names = sorted(Path(p).name for p in data["files"])
     assert names == ["short.h5", "short.mat", "short_fast.csv", "short_slow.csv"]
-    assert all(Path(p).is_file() for p in data["files"])
+    assert sorted(p.name for p in out.iterdir()) == names  # no temporary files left
     summary = data["summary"]
     assert summary["kind"] == "stst" and summary["interface"] == "roof"
-    assert summary["peak_interface_d_m"] > 0
+    # Reference: the same configuration run through the Python API (deterministic, seeded), so
+    # the JSON metrics equal its summary; JSON round-trips floats exactly, 1e-12 for safety.
+    api = run_config(load_config(config))
+    assert summary.keys() == api.summary.keys()
+    assert summary == pytest.approx(api.summary, rel=1e-12)
+    # the metrics are those of the recorded arrays (definitions in docs: peak, 100·Pearson,
+    # 100·|max|y| − max|r||/max|r|, 100·rms(y − r)/rms(r)), recomputed here with plain numpy
+    fast, slow = api["fast"], api["slow"]
+    assert summary["peak_interface_d_m"] == pytest.approx(np.max(np.abs(slow["d_roof"])), rel=1e-12)
+    assert summary["peak_table_d_m"] == pytest.approx(np.max(np.abs(fast["table_d"])), rel=1e-12)
+    for short in ("d", "a"):
+        r, y = fast[f"target_{short}"], fast[f"table_{short}"]
+        peak = np.max(np.abs(r))
+        assert summary[f"tracking_{short}_correlation_pct"] == pytest.approx(
+            100 * np.corrcoef(r, y)[0, 1], rel=1e-9
+        )
+        assert summary[f"tracking_{short}_amplitude_deviation_pct"] == pytest.approx(
+            100 * abs(np.max(np.abs(y)) - peak) / peak, rel=1e-9
+        )
+        assert summary[f"tracking_{short}_nrmse_pct"] == pytest.approx(
+            100 * np.sqrt(np.mean((y - r) ** 2) / np.mean(r**2)), rel=1e-9
+        )
     assert 90.0 < summary["tracking_d_correlation_pct"] <= 100.0
-    for key in ("amplitude_deviation_pct", "correlation_pct", "nrmse_pct"):
-        assert isinstance(summary[f"tracking_a_{key}"], float)
-    assert load_hdf5(out / "short.h5").summary == summary
-    assert sorted(p.name for p in out.iterdir()) == names  # no temporary files left
+    # the files hold the run's arrays: HDF5 and MAT as doubles (exact), CSV written with
+    # %.10g (relative rounding ≤ 5e-10, so 1e-9)
+    saved = load_hdf5(out / "short.h5")
+    assert saved.summary == summary
+    mat = scipy.io.loadmat(out / "short.mat", simplify_cells=True)
+    with h5py.File(out / "short.h5") as f:
+        for group in (fast, slow):
+            assert f[group.name].attrs["dt"] == group.dt
+            table = pd.read_csv(out / f"short_{group.name}.csv")
+            np.testing.assert_allclose(table["time [s]"], group.time, rtol=1e-9, atol=0)
+            np.testing.assert_array_equal(np.ravel(mat[group.name]["time"]), group.time)
+            for name, (values, unit) in group.signals.items():
+                np.testing.assert_array_equal(f[group.name][name][()], values)
+                assert f[group.name][name].attrs["units"] == unit
+                np.testing.assert_allclose(table[f"{name} [{unit}]"], values, rtol=1e-9, atol=0)
+                np.testing.assert_array_equal(np.ravel(mat[group.name][name]), values)
+                assert mat[f"{group.name}_units"][name] == unit
 
 
 def test_bad_config_exits_2_before_running(tmp_path, monkeypatch):

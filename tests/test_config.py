@@ -438,10 +438,16 @@ def test_table_limits_default_to_the_paper_preset_and_can_be_changed_or_switched
 @pytest.mark.parametrize(
     "limits, message",
     [
-        ({"enabled": False, "stroke_m": 0.1}, "table.limits.stroke_m: expected no 'stroke_m' with enabled = false"),
+        (
+            {"enabled": False, "stroke_m": 0.1},
+            "table.limits.stroke_m: expected no 'stroke_m' with enabled = false",
+        ),
         ({"stroke": 0.1}, "table.limits.stroke: expected a key of [table.limits]"),
         ({"valve_v": 0.0}, "table.limits.valve_v: expected a number > 0 [V], got 0.0"),
-        ({"ramp_deceleration_m_s2": 20.0}, "table.limits.ramp_deceleration_m_s2: expected at most the acceleration"),
+        (
+            {"ramp_deceleration_m_s2": 20.0},
+            "table.limits.ramp_deceleration_m_s2: expected at most the acceleration",
+        ),
     ],
 )
 def test_bad_table_limits_are_refused(limits, message):

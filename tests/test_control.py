@@ -73,7 +73,7 @@ def test_simulated_sine_equals_discrete_frequency_response(gains):
     # Reference: python-control frequency response of the sampled loop (ZOH plant +
     # controller as implemented). Tolerance from the issue: 0.1 % and 0.05 ms; the
     # transient after 2 s is below 1e-6 of the response for every loop here.
-    table = paper_table()
+    table = paper_table(limits=None)  # compared with the linear loop: no interlock
     ctrl = PIDController(gains, FS) if isinstance(gains, PIDGains) else TVCController(gains, FS)
     loop = discrete_closed_loop(table, ctrl)
     ratio, delay = sine_response(loop, FREQS)
@@ -90,30 +90,54 @@ def test_simulated_sine_equals_discrete_frequency_response(gains):
         assert metrics.phase_delay(d[n0:], res.d[n0:], FS, f) == pytest.approx(d_model, abs=5e-5)
 
 
+def _python_control_loop(plant, gains):
+    """The continuous loop r → y assembled from blocks with python-control, independently of
+    stst.control: W0 from Eq. 10 by hand, u = F(s) r − H(s) y, so y/r = F W0/(1 + H W0)."""
+    import control
+
+    w0 = control.tf([plant.kv], [1 / plant.omega0**2, 2 * plant.xi0 / plant.omega0, 1, 0])
+    if isinstance(gains, PIDGains):  # P(+ velocity feedforward) only: Ki = Kd = 0 in these presets
+        assert gains.ki == 0 and gains.kd == 0
+        feedback, forward = control.tf([gains.kp], [1]), control.tf([gains.kvff, gains.kp], [1])
+    else:
+        feedback = control.tf([gains.kaf, gains.kvf, gains.kdf], [1])
+        forward = control.tf([gains.kar, gains.kvr, gains.kdr], [1])
+    return control.feedback(w0, feedback) * forward, w0, feedback
+
+
 @pytest.mark.parametrize("gains", [PAPER_PID_GAINS, TABLE1_GAINS, PAPER_PID_VFF_GAINS])
 def test_continuous_analysis_within_sampling_bound(gains):
     # Bound (stst.control.analysis docstring): |Δdelay| ≲ (Δt/2)|S|, |Δratio|/ratio ≲ (ωΔt/2)|S|,
     # S = 1/(1 + W0·C_feedback). Factor 1.5 covers the O((ωΔt)²) terms and the
     # linearisation of the hold as a pure Δt/2 delay.
-    import control
-
     table = paper_table()
     ctrl = PIDController(gains, FS) if isinstance(gains, PIDGains) else TVCController(gains, FS)
     ratio_d, delay_d = sine_response(discrete_closed_loop(table, ctrl), FREQS)
     ratio_c, delay_c = continuous_sine_response(PAPER_PLANT, gains, FREQS)
+    # Reference for the continuous analysis: the block-diagram loop of python-control. Both are
+    # the same rational function evaluated at |s| ≤ 25 rad/s (well-conditioned): 1e-9.
+    loop, w0_tf, fb_tf = _python_control_loop(PAPER_PLANT, gains)
     s = 1j * 2 * np.pi * FREQS
-    from stst.control import plant_tf
-
-    w0 = np.asarray(plant_tf(PAPER_PLANT)(s)).reshape(-1)
-    if isinstance(gains, PIDGains):
-        c_fb = gains.kp + 0 * s
-    else:
-        c_fb = gains.kdf + gains.kvf * s + gains.kaf * s**2
-    sens = np.abs(1 / (1 + w0 * c_fb))
+    h = np.asarray(loop(s)).reshape(-1)
+    assert ratio_c == pytest.approx(np.abs(h), rel=1e-9)
+    assert delay_c == pytest.approx(-np.angle(h) / (2 * np.pi * FREQS), abs=1e-9)
+    # unit static gain (Kdr = Kdf; the P loop has an integrator in W0)
+    assert float(loop.dcgain()) == pytest.approx(1.0, rel=1e-12)
+    w0 = np.asarray(w0_tf(s)).reshape(-1)
+    sens = np.abs(1 / (1 + w0 * np.asarray(fb_tf(s)).reshape(-1)))
     half = 0.5 / FS
     assert np.all(np.abs(delay_d - delay_c) <= 1.5 * half * sens + 1e-6)
     assert np.all(np.abs(ratio_d / ratio_c - 1) <= 1.5 * 2 * np.pi * FREQS * half * sens + 1e-6)
-    assert control is not None
+
+
+def test_slow_pole_is_a_pole_of_the_python_control_loop():
+    # Reference: the poles python-control computes for the block-diagram loop (_python_control_loop);
+    # stst's slow_pole is the real root of the Eq. 11 cubic: both are roots of a cubic with
+    # well-separated roots, so 1e-9 relative.
+    loop, _, _ = _python_control_loop(PAPER_PLANT, TABLE1_GAINS)
+    poles = np.asarray(loop.poles())
+    real = poles[np.abs(poles.imag) < 1e-9 * np.abs(poles)].real
+    assert slow_pole(PAPER_PLANT, TABLE1_GAINS) == pytest.approx(real.max(), rel=1e-9)
 
 
 def test_equivalent_characteristics_eqs_13_to_15_and_design_round_trip():
@@ -160,7 +184,7 @@ def _critical_kdf(plant, g):
 def test_both_sides_of_stability_boundary(scale, stable):
     kdf = scale * _critical_kdf(PAPER_PLANT, TABLE1_GAINS)
     g = TVCGains(kdf, TABLE1_GAINS.kvf, TABLE1_GAINS.kaf, kdf, 0.0, 0.0)
-    table = paper_table()
+    table = paper_table(limits=None)  # the unstable side must be allowed to grow
     ctrl = TVCController(g, FS)
     assert routh(PAPER_PLANT, g).stable is stable
     assert (spectral_radius(discrete_closed_loop(table, ctrl)) < 1) is stable

@@ -39,7 +39,9 @@ def test_stop_phase_is_the_closed_form_constant_deceleration():
     np.testing.assert_allclose(d[stopping], 0.1 - 0.4 * t[stopping] + t[stopping] ** 2, rtol=0, atol=1e-15)
     np.testing.assert_allclose(v[stopping], -0.4 + 2.0 * t[stopping], atol=1e-15)
     assert d.size == math.ceil(0.2 * FS)
-    assert d[-1] == pytest.approx(0.1 - 0.4**2 / (2 * 2.0), abs=1e-12) and v[-1] == pytest.approx(0.0, abs=1e-12)
+    assert d[-1] == pytest.approx(0.1 - 0.4**2 / (2 * 2.0), abs=1e-12) and v[-1] == pytest.approx(
+        0.0, abs=1e-12
+    )
 
 
 def test_return_phase_is_the_minimum_jerk_move_back_inside_the_stroke():
@@ -127,14 +129,21 @@ def test_without_limits_the_same_test_runs_to_the_end():
 
 
 def test_an_aborted_stt_and_tracking_run_ramp_the_same_way():
-    stt = shaking_table_test(paper_frame(), paper_table(limits=SMALL), make_controller(TABLE1_GAINS, FS), GROUND)
+    stt = shaking_table_test(
+        paper_frame(), paper_table(limits=SMALL), make_controller(TABLE1_GAINS, FS), GROUND
+    )
     assert stt.summary["status"] == "aborted" and stt.summary["abort"]["limit"] == "stroke"
     assert np.max(np.abs(np.diff(stt["fast"]["command_d"]))) <= SMALL.velocity_m_s / FS
     assert abs(stt["fast"]["table_true_v"][-1]) < 1e-3
     t = np.arange(int(2 * FS)) / FS
     w = 2 * np.pi * 2.0
-    run = track(paper_table(limits=SMALL), make_controller(TABLE1_GAINS, FS), 0.01 * np.sin(w * t),
-                0.01 * w * np.cos(w * t), -0.01 * w**2 * np.sin(w * t))
+    run = track(
+        paper_table(limits=SMALL),
+        make_controller(TABLE1_GAINS, FS),
+        0.01 * np.sin(w * t),
+        0.01 * w * np.cos(w * t),
+        -0.01 * w**2 * np.sin(w * t),
+    )
     assert run.summary["status"] == "aborted" and run.d_ref.size == run.d.size == run.time.size
     assert np.max(np.abs(np.diff(run.d_ref))) <= SMALL.velocity_m_s / FS
     assert abs(run.v_true[-1]) < 1e-3
@@ -142,8 +151,14 @@ def test_an_aborted_stt_and_tracking_run_ramp_the_same_way():
 
 def test_a_controller_at_another_rate_is_refused_even_when_unstable_runs_are_allowed():
     with pytest.raises(ParameterError, match="controller.fs: expected the table's rate 2048 Hz, got 1024.0"):
-        HybridTest(paper_frame(), RigidMass(20.0), paper_table(), make_controller(TABLE1_GAINS, 1024.0),
-                   dt=1 / 256, allow_unstable=True)
+        HybridTest(
+            paper_frame(),
+            RigidMass(20.0),
+            paper_table(),
+            make_controller(TABLE1_GAINS, 1024.0),
+            dt=1 / 256,
+            allow_unstable=True,
+        )
     with pytest.raises(ParameterError, match="controller.fs"):
         track(paper_table(), make_controller(TABLE1_GAINS, 1024.0), [0.0], [0.0], [0.0], allow_unstable=True)
 
@@ -153,7 +168,13 @@ def test_outcome_judges_against_the_reference_not_the_command():
     assert outcome(ok, 9.9, 1.0)["status"] == "ok"
     assert outcome(ok, 10.1, 1.0)["status"] == "diverged"
     assert outcome(ok, float("nan"), 1.0)["status"] == "diverged"
-    tripped = Result({}, summary={"status": "aborted", "abort": Trip("valve", 11.0, 10.0, "V", 3.0).to_dict(),
-                                  "peak_table_displacement_m": 0.05})
+    tripped = Result(
+        {},
+        summary={
+            "status": "aborted",
+            "abort": Trip("valve", 11.0, 10.0, "V", 3.0).to_dict(),
+            "peak_table_displacement_m": 0.05,
+        },
+    )
     judged = outcome(tripped, 0.0, 1.0, "STT")
     assert judged["status"] == "aborted" and judged["abort"]["run"] == "STT"

@@ -120,8 +120,12 @@ def test_bad_configurations_are_refused_before_a_run():
     frame = paper_frame()
     with pytest.raises(ParameterError, match="dt: expected a whole multiple of 1/fs"):
         HybridTest(frame, RigidMass(1.0), IdealTable(2048.0), dt=0.001)
-    with pytest.raises(ParameterError, match="specimen: expected a specimen of at most 50 kg .the table.s payload."):
-        HybridTest(frame, RigidMass(80.0), IdealTable(2048.0, limits=TableLimits(payload_kg=50.0)), dt=1 / 256)
+    with pytest.raises(
+        ParameterError, match="specimen: expected a specimen of at most 50 kg .the table.s payload."
+    ):
+        HybridTest(
+            frame, RigidMass(80.0), IdealTable(2048.0, limits=TableLimits(payload_kg=50.0)), dt=1 / 256
+        )
     with pytest.raises(ParameterError, match="controller"):
         from stst.table import paper_table
 

@@ -145,17 +145,45 @@ def test_velocity_jump_at_each_knot():
     assert max(jumps) == pytest.approx((omega * dt) ** 2 / 2 * omega, rel=0.02)
 
 
-def test_step_wise_equals_one_shot():
-    # The stepping block and the one-shot function must give identical (bitwise) responses.
-    frame = paper_frame()
-    rng = np.random.default_rng(0)
-    ag = rng.standard_normal(300)
-    one_shot = response(frame, ag, 1 / 512)
-    cdm = CentralDifference(frame, 1 / 512)
-    for i in range(300):
-        cdm.step(ag[i])
-        np.testing.assert_array_equal(cdm.d, one_shot.d[i])
-        np.testing.assert_array_equal(cdm.a, one_shot.a[i])
+def test_stepping_block_matches_the_exact_ramp_response():
+    # Independent reference: the closed form of a damped SDOF at rest under a load growing
+    # linearly in time, F(t) = F1 t (split between the ground term −m a_g and the interface
+    # force f_E, so both inputs of step() are exercised):
+    #   d = (F1/k)[t − 2ζ/ω + e^{−ζωt}((2ζ/ω) cos ω_d t + ((2ζ² − 1)/ω_d) sin ω_d t)],
+    #   v = (F1/k)[1 − e^{−ζωt}(cos ω_d t + ζ/√(1−ζ²) sin ω_d t)],  a = (F1/k)(ω²/ω_d) e^{−ζωt} sin ω_d t.
+    # The CDM reproduces the linear particular part exactly; on the free oscillation (amplitude
+    # F1/(kω) e^{−ζωt}) it makes an amplitude error (ωΔt)²/8 and a phase drift ωt(ωΔt)²/24
+    # (undamped closed form of the recurrence), so the pointwise bound
+    # 1.1·(ωΔt)²(1/8 + ωt/24)e^{−ζωt} on d, v, a scaled by F1/(kω), F1/k, F1ω/k; the 10 % covers
+    # the O(ζ(ωΔt)²) damping terms (measured: 0.91–0.93 of the unfactored bound for ζ ≤ 5 %).
+    m, omega, zeta, dt, steps = 2.0, 2 * np.pi, 0.02, 0.01, 500
+    k = m * omega**2
+    structure = sdof(omega, zeta, m)
+    t = np.arange(steps) * dt
+    ag, fe = -0.5 * t, -3.0 * t  # F = −m a_g − f_E = (0.5 m + 3) t
+    f1 = 0.5 * m + 3.0
+    cdm = CentralDifference(structure, dt)
+    d, v, a = (np.empty(steps) for _ in range(3))
+    for i in range(steps):
+        cdm.step(ag[i], fe[i])
+        d[i], v[i], a[i] = cdm.d[0], cdm.v[0], cdm.a[0]
+    wd = omega * np.sqrt(1 - zeta**2)
+    decay = np.exp(-zeta * omega * t)
+    free = decay * (2 * zeta / omega * np.cos(wd * t) + (2 * zeta**2 - 1) / wd * np.sin(wd * t))
+    d_exact = f1 / k * (t - 2 * zeta / omega + free)
+    v_exact = f1 / k * (1 - decay * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t)))
+    a_exact = f1 / k * omega**2 / wd * decay * np.sin(wd * t)
+    bound = 1.1 * (omega * dt) ** 2 * (1 / 8 + omega * t / 24) * decay
+    ratios = [
+        np.max(np.abs(x - x_exact) / (bound * scale))
+        for x, x_exact, scale in (
+            (d, d_exact, f1 / (k * omega)),
+            (v, v_exact, f1 / k),
+            (a, a_exact, f1 * omega / k),
+        )
+    ]
+    # within the bound, and of its size (a wrong start-up or a first-order error would not be)
+    assert all(0.5 < r <= 1.0 for r in ratios), ratios
 
 
 def test_paper_frame_under_el_centro_agrees_with_the_exact_solution(motions_dir):

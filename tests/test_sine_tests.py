@@ -61,8 +61,10 @@ def test_tvc_column_of_table2_on_the_calibrated_plant(rows):
 @pytest.mark.xfail(
     strict=True,
     reason="Table 2's 99.21 % at 4 Hz means a delay of 5.0 ms (arccos(0.9921)/ω), shorter than "
-    "the 7.53 ms at 2 Hz; Eq. 10 + Table 1 gains give a delay that grows with frequency "
-    "(best over all plants with the 2 Hz delay within 7.53 +- 2 ms: 98.69 %)",
+    "the 7.53 ms at 2 Hz; with Table 1 gains no plant of Eq. 10 gets there: best over all stable "
+    "plants with the 2 Hz delay within 7.53 +- 2 ms and amplitude deviation <= 2 %: 98.45 % "
+    "(benchmarks/table2_best_plant.py; with the delay tolerance alone 99.63 %, only at the "
+    "stability edge and with 17 % amplification at 4 Hz)",
 )
 def test_tvc_correlation_at_4hz_of_the_issue(rows):
     assert rows[(4.0, "tvcm-vpf")].correlation_pct >= 99.0

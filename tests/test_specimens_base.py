@@ -81,15 +81,28 @@ def test_foh_matrices_exact_for_ramp():
     assert g0[0, 0] + g1[0, 0] == pytest.approx(1 - np.exp(-dt), rel=1e-13)  # held u = 1
 
 
-def test_run_specimen_equals_chunked_stepping():
-    # One-shot helper vs the same steps split in two chunks: identical (same arithmetic).
+def test_run_specimen_matches_scipy_lsim_of_the_modal_equations():
+    # Independent reference: scipy.signal.lsim of the modal equations written out here
+    # (q̈_n + 2ζ_n ω_n q̇_n + ω_n² q_n = −a, F = m_0 a − Σ m_n(ω_n² q_n + 2ζ_n ω_n q̇_n)), whose
+    # linear input interpolation is, like the specimen's FOH step, exact for a piecewise-linear
+    # table acceleration. Both are exact, so they agree to round-off (measured 2e-15): 1e-12 of the
+    # peak force; a zero-order hold would be off by 7e-3.
+    from scipy import signal
+
     tld = LinearTLD(paper_tank())
     dt = 1 / 1024
-    t = np.arange(2000) * dt
-    a = 0.1 * np.sin(2 * np.pi * 2.0 * t)
-    once = run_specimen(tld, dt, 0 * t, 0 * t, a)
-    tld.reset(dt)
-    chunked = [tld.step(0.0, 0.0, x) for x in a[:700]] + [tld.step(0.0, 0.0, x) for x in a[700:]]
-    np.testing.assert_array_equal(once, chunked)
+    rng = np.random.default_rng(5)
+    a = np.convolve(rng.standard_normal(2000), np.ones(20) / 20, mode="same")  # broadband, 10 modes
+    force = run_specimen(tld, dt, np.zeros_like(a), np.zeros_like(a), a)
+    w, z = tld.omegas, tld.damping_ratios
+    m_n = tld.mass * tld.mass_fractions
+    n = w.size
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.diag(w**2), -np.diag(2 * z * w)]])
+    B = np.r_[np.zeros(n), -np.ones(n)][:, None]
+    C = -np.r_[m_n * w**2, 2 * m_n * z * w][None, :]
+    D = [[tld.mass - m_n.sum()]]
+    _, expected, _ = signal.lsim((A, B, C, D), a, np.arange(a.size) * dt)
+    np.testing.assert_allclose(force, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)))
+    assert np.max(np.abs(force - tld.mass * a)) > 0.1 * np.max(np.abs(force))  # the sloshing matters
     with pytest.raises(ParameterError, match="acceleration"):
-        run_specimen(tld, dt, t, t, a[:-1])
+        run_specimen(tld, dt, a, a, a[:-1])

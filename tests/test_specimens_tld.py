@@ -147,7 +147,7 @@ def test_shallow_water_free_decay_and_volume(paper_sw):
     assert np.max(np.abs(volume)) < 1e-15 * sw.tank.length * sw.tank.depth * 1e3
 
 
-def test_shallow_water_conserves_volume_with_breaking(paper_sw):
+def test_shallow_water_conserves_volume_with_breaking():
     # Large resonant motion with breaking switched on low (threshold 0.2 h): volume still to round-off.
     sw = ShallowWaterTLD(Tank(0.4, 0.6, 0.04), breaking_threshold=0.2)
     dt = 1 / 1024

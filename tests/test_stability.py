@@ -49,9 +49,9 @@ def test_pid_loop_growth_rate_matches_the_simulated_test():
     )
     assert rate > 0.3
     # the interlock would stop the growing test: switched off to watch the linear loop grow
-    assert simulated_growth_rate(paper_table(limits=None), make_controller(PAPER_PID_GAINS, FS)) == pytest.approx(
-        rate, rel=0.02
-    )
+    assert simulated_growth_rate(
+        paper_table(limits=None), make_controller(PAPER_PID_GAINS, FS)
+    ) == pytest.approx(rate, rel=0.02)
 
 
 def test_the_map_says_where_the_paper_tests_can_run():

@@ -15,7 +15,7 @@ from stst.table import (
     TableSensors,
     paper_table,
 )
-from stst.units import mm_to_m
+from stst.units import m_to_mm, mm_to_m
 
 PLANT = PlantParameters(34.0, 2 * np.pi * 20, 0.1)
 FS = 2048.0
@@ -70,16 +70,43 @@ def test_delay_shifts_response_by_whole_samples():
     assert np.all(y3[:4] == 0.0)
 
 
-def test_valve_lag_changes_response_and_matches_linear_model():
-    # Reference: the table's own python-control linear model (same matrices, lsim).
-    table = ShakingTable(PLANT, FS, valve_time_constant_s=0.005, delay_samples=2)
-    u = np.cos(np.arange(300) * 0.03)
-    y = run_open_loop(table, u)[:-1, 0]
-    sys = table.linear_model()
-    resp = control.forced_response(sys, np.arange(300) / FS, np.vstack([u, np.zeros(300)]))
-    assert np.allclose(y, mm_to_m(resp.outputs[0]), rtol=1e-9, atol=1e-15)
-    plain = run_open_loop(ShakingTable(PLANT, FS), u)[:-1, 0]
-    assert np.max(np.abs(plain - y)) > 1e-6
+def test_valve_lag_step_and_sine_response_match_closed_forms():
+    # Closed forms for a first-order valve lag τ_v behind a 2-sample transport delay.
+    tau, delay = 0.005, 2
+    dt = 1 / FS
+    # (1) Step: the valve opening u_v (state 3) is 1 − e^{−(k−2)Δt/τ_v} at sample k ≥ 2, exactly
+    #     (a held input through a first-order lag, discretised exactly): round-off, 1e-12.
+    table = ShakingTable(PLANT, FS, valve_time_constant_s=tau, delay_samples=delay)
+    uv = [table.state[3]]
+    for _ in range(200):
+        table.step(1.0)
+        uv.append(table.state[3])
+    k = np.arange(201)
+    expected = np.where(k >= delay, 1 - np.exp(-(k - delay) * dt / tau), 0.0)
+    np.testing.assert_allclose(uv, expected, rtol=0, atol=1e-12)
+    # (2) Sine at 10 Hz: the sampled steady state is W(jω)·ZOH(jω)·e^{−jω·2Δt} with
+    #     W = Kv/(s(s²/ω0² + 2ξ0 s/ω0 + 1)(τ_v s + 1)) and ZOH = (1 − e^{−jωΔt})/(jωΔt), evaluated
+    #     by hand. Neglected: the aliased images (|W| at ω ± 2π·fs, ~1e-10 relative) and the
+    #     transient left after 1.5 s (e^{−ξ0 ω0 · 1.5 s} ≈ 7e-9), hence 1e-8 on the complex gain
+    #     (measured 3e-11).
+    f = 10.0
+    w = 2 * np.pi * f
+    n = int(2.5 * FS)
+    t = np.arange(n) * dt
+    table.reset()
+    y = run_open_loop(table, np.sin(w * t))[:n, 0]
+    late = t >= 1.5
+    # least squares on [sin, cos, 1]: the integrator of W0 leaves a constant offset
+    basis = np.column_stack([np.sin(w * t[late]), np.cos(w * t[late]), np.ones(late.sum())])
+    (b_sin, b_cos, _), *_ = np.linalg.lstsq(basis, m_to_mm(y[late]), rcond=None)
+    measured = b_sin + 1j * b_cos  # y = Im(G e^{jωt}) = Re(G) sin ωt + Im(G) cos ωt
+    s = 1j * w
+    oil = s**2 / PLANT.omega0**2 + 2 * PLANT.xi0 * s / PLANT.omega0 + 1
+    zoh = (1 - np.exp(-s * dt)) / (s * dt)
+    by_hand = PLANT.kv / (s * oil * (tau * s + 1)) * zoh * np.exp(-s * delay * dt)
+    assert abs(measured - by_hand) <= 1e-8 * abs(by_hand)
+    # the check sees the lag: the same formula without it is off by |ω τ_v| = 31 %
+    assert abs(measured - by_hand * (tau * s + 1)) > 0.3 * abs(by_hand)
 
 
 def test_limits_saturate_and_are_counted():

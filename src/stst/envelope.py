@@ -108,19 +108,26 @@ class Trip:
         """
         return Trip(self.limit, self.value, self.limit_value, self.unit, float(time_s))
 
-    def describe(self) -> str:
+    def describe(self, values: bool = True) -> str:
         """One line for consoles, reports and figure titles.
+
+        Parameters
+        ----------
+        values : bool
+            Add the value and the limit it exceeded.
 
         Examples
         --------
         >>> Trip("stroke", 0.3, 0.25, "m", 12.0).describe()
         'aborted at t = 12.000 s: stroke limit (|0.3| m > 0.25 m)'
+        >>> Trip("stroke", 0.3, 0.25, "m", 12.0).describe(values=False)
+        'aborted at t = 12.000 s: stroke limit'
         """
         when = "" if self.time_s is None else f" at t = {self.time_s:.3f} s"
-        return (
-            f"aborted{when}: {self.limit} limit "
-            f"(|{self.value:.4g}| {self.unit} > {self.limit_value:.4g} {self.unit})"
-        )
+        text = f"aborted{when}: {self.limit} limit"
+        if values:
+            text += f" (|{self.value:.4g}| {self.unit} > {self.limit_value:.4g} {self.unit})"
+        return text
 
     def to_dict(self) -> dict:
         """As a JSON-ready dict (keys ``limit``, ``value``, ``limit_value``, ``unit``, ``time_s``).
@@ -196,7 +203,9 @@ class TableLimits:
         bounds = tuple(
             (name, bound, _UNITS[name])
             for name, bound in zip(
-                LIMIT_NAMES, (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.valve_v), strict=True
+                LIMIT_NAMES,
+                (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.valve_v),
+                strict=True,
             )
             if bound is not None
         )

@@ -189,7 +189,11 @@ class HybridTest:
             every DOF, ground motion, fed-back force) and ``'fast'`` (at fs:
             absolute target (desired) and command (given to the controller),
             measured and true table motion, valve command, fed-back and true
-            specimen force, and the table's load).
+            specimen force, and the table's load). ``summary`` says how the run
+            ended (:func:`~stst.envelope.run_status`); after a trip the fast
+            group goes on through the ramp to rest, with ``target_*`` and
+            ``command_*`` holding the ramp, and the slow group ends at the last
+            integration step.
         """
         steps = int(np.floor(ground.run_length(duration) / self.dt + 1e-9))
         n, dt, fs = self.n, self.dt, self.fs

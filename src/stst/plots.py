@@ -276,7 +276,7 @@ def dt_study_figure(rows: list[dict]):
         for ax, key in zip(axes, ("roof_displacement_nrmse_pct", "roof_acceleration_nrmse_pct"), strict=True):
             ax.loglog(
                 dt,
-                [r[key] for r in sel],
+                [np.nan if r[key] is None else r[key] for r in sel],  # an aborted run: a gap
                 styles.get(targets, "-"),
                 ms=4,
                 label=f"{targets} targets, {table} table",

@@ -158,12 +158,19 @@ def paper(
     duration: Annotated[
         float | None, typer.Option(help="Cap every earthquake run at this length [s], for a quick look.")
     ] = None,
+    results: Annotated[
+        str,
+        typer.Option(
+            help="HDF5 results to save: 'figures' (the runs of Figures 8-11, about 70 MB), 'all' (24 runs, "
+            "about 250 MB) or 'none'."
+        ),
+    ] = "figures",
     json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Run Tables 2–4 and the Δt study, print them beside the paper's, write the report.
 
     Writes OUT/report.html, PNG figures (Figures 7–11 and the Δt study) and
-    HDF5 results under OUT/results. Takes one to two minutes.
+    HDF5 results under OUT/results. Takes about three minutes on two cores.
     """
     if ctx.invoked_subcommand is not None:
         return
@@ -173,12 +180,15 @@ def paper(
     with collect_warnings() as caught:
         summary = _run_with_progress(
             lambda stage, progress: experiments.run_paper(
-                motions, out, duration=duration, stage=stage, progress=progress
+                motions, out, duration=duration, results=results, stage=stage, progress=progress
             ),
             experiments.STAGES,
         )
     print_warnings(caught)
+    for note in summary["notes"]:
+        typer.secho(f"note: {note}", err=True, fg=typer.colors.CYAN)
     summary["warnings"] = warning_messages(caught)
+    summary["out"] = str(out)
     if json:
         print_json(summary)
         return
@@ -192,29 +202,6 @@ def _print_rows(console: Console, title: str, columns: tuple[str, ...], rows: li
     for row in rows:
         table.add_row(*(escape(cell) for cell in row))
     console.print(table)
-
-
-def _status(row: dict) -> str:
-    """``"ok"``, ``"aborted"`` or ``"diverged"`` (also from the older ``diverged`` flag)."""
-    return row.get("status") or ("diverged" if row.get("diverged") else "ok")
-
-
-def _why_not_ok(row: dict) -> str:
-    """``"aborted at t = 12.34 s: stroke limit"`` or ``"diverged"`` for a row that is not ok.
-
-    Examples
-    --------
-    >>> _why_not_ok({"status": "aborted", "abort": {"limit": "stroke", "time_s": 12.341}})
-    'aborted at t = 12.34 s: stroke limit'
-    >>> _why_not_ok({"diverged": True})
-    'diverged'
-    """
-    abort = row.get("abort")
-    if _status(row) == "aborted" and abort:
-        time_s = abort.get("time_s")
-        when = "" if time_s is None else f" at t = {time_s:.2f} s"
-        return f"aborted{when}: {abort.get('limit', 'a')} limit"
-    return _status(row)
 
 
 def _cell(value: Any) -> str:
@@ -246,7 +233,7 @@ def table_limits_line(limits: dict) -> str:
 def _print_summary(console: Console, s: dict) -> None:
     for key, m in s["motions"].items():
         console.print(escape(f"{key}: {m['name']} ({m['source']})"))
-    from stst.experiments.paper import paper_row
+    from stst.experiments.paper import outcome_text, paper_row
 
     if s.get("table_limits"):
         console.print(escape(table_limits_line(s["table_limits"])))
@@ -264,12 +251,12 @@ def _print_summary(console: Console, s: dict) -> None:
             table.add_column(col, justify="right")
         for r in rows:
             p = paper_row(name, r, s["paper"][name])
-            ok = _status(r) == "ok"
+            ok = r.get("status", "ok") == "ok"
             cells = [_cell(r[k]) for k in label]
             if with_status:
-                cells.append(_status(r))
+                cells.append(r["status"])
             cells += [
-                _fmt(r.get("amplitude_deviation_pct")) if ok else _why_not_ok(r),
+                _fmt(r.get("amplitude_deviation_pct")) if ok else outcome_text(r, values=False),
                 _fmt(p.get("amplitude_deviation_pct")),
                 _fmt(r.get("correlation_pct")) if ok else "—",
                 _fmt(p.get("correlation_pct")),
@@ -288,8 +275,10 @@ def _print_summary(console: Console, s: dict) -> None:
                 r["earthquake"],
                 f"{r['tld_damping_ratio']:g}",
                 r["response"],
-                _fmt(r.get("amplitude_deviation_pct")) if _status(r) == "ok" else _why_not_ok(r),
-                _fmt(r.get("correlation_pct")) if _status(r) == "ok" else "—",
+                _fmt(r.get("amplitude_deviation_pct"))
+                if r["status"] == "ok"
+                else outcome_text(r, values=False),
+                _fmt(r.get("correlation_pct")) if r["status"] == "ok" else "—",
             )
             for r in s["table4_tld_damping"]
         ],
@@ -325,8 +314,7 @@ def _print_summary(console: Console, s: dict) -> None:
         ],
     )
     console.print(escape(s["answer"]))
-    report = next(f for f in s["files"] if f.endswith("report.html"))
-    console.print(escape(f"report: {report} ({len(s['files'])} files written)"))
+    console.print(escape(f"report: {s['out']}/report.html ({len(s['files'])} files written)"))
 
 
 def _fmt(value) -> str:

@@ -78,7 +78,9 @@ def dt_study(
     -------
     list of dict
         Keys ``dt_s``, ``targets`` (``'explicit'``, ``'explicit-cubic'`` or ``'displacement'``),
-        ``table``, ``roof_displacement_nrmse_pct``, ``roof_acceleration_nrmse_pct``.
+        ``table``, ``status`` (of the run: ``'ok'``, or ``'aborted'`` by the
+        table's interlock), ``roof_displacement_nrmse_pct``,
+        ``roof_acceleration_nrmse_pct`` (None unless ``status`` is ``'ok'``).
 
     Examples
     --------
@@ -113,17 +115,21 @@ def dt_study(
         slow = result["slow"]
         step = int(round(dt * fs))
         m = slow.n_samples
+        ok = result.summary["status"] == "ok"  # an aborted run has no error to quote
         rows.append(
             {
                 "dt_s": dt,
                 "targets": targets,
                 "table": table,
-                "roof_displacement_nrmse_pct": metrics.normalised_rms_error(
-                    ref_d[::step][:m], slow["d_roof"]
-                ),
+                "status": result.summary["status"],
+                "roof_displacement_nrmse_pct": metrics.normalised_rms_error(ref_d[::step][:m], slow["d_roof"])
+                if ok
+                else None,
                 "roof_acceleration_nrmse_pct": metrics.normalised_rms_error(
                     ref_a[::step][:m], slow["abs_a_roof"]
-                ),
+                )
+                if ok
+                else None,
             }
         )
         if progress is not None:

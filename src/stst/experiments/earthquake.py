@@ -33,8 +33,8 @@ acceleration.
 Examples
 --------
 >>> motions = paper_motions(None)
->>> sorted(motions), motions["el_centro"].source.startswith("synthetic")
-(['el_centro', 'taft'], True)
+>>> sorted(motions), motions["el_centro"].name
+(['el_centro', 'taft'], 'synthetic stand-in for El Centro 1940 NS (seed 1)')
 """
 
 from __future__ import annotations
@@ -70,6 +70,7 @@ __all__ = [
     "TABLE3_PGA_M_S2",
     "TABLE4_PGA_M_S2",
     "RECORD_FILES",
+    "RECORD_NAMES",
     "PAPER_TABLE3",
     "PAPER_TABLE4",
     "CONTROLLER_GAINS",
@@ -101,6 +102,9 @@ RECORD_FILES = {
     "taft": "taft_1952_n21e_RSN15_KERN_TAF021.AT2",
 }
 """The records used for each earthquake, looked up by file name in the motions folder."""
+
+RECORD_NAMES = {"el_centro": "El Centro 1940 NS", "taft": "Taft 1952 N21E"}
+"""The name of each earthquake as the paper gives it (a synthetic stand-in is named after it)."""
 
 PAPER_TABLE3 = [
     {
@@ -182,7 +186,8 @@ def paper_motions(folder: str | Path | None) -> dict[str, GroundMotion]:
     -------
     dict of str to GroundMotion
         Keys ``'el_centro'`` and ``'taft'``; a missing file is replaced by a seeded
-        synthetic motion whose ``source`` says so.
+        synthetic motion named ``'synthetic stand-in for El Centro 1940 NS (seed 1)'``
+        whose ``source`` says which file was not found.
 
     Raises
     ------
@@ -210,7 +215,7 @@ def paper_motions(folder: str | Path | None) -> dict[str, GroundMotion]:
             motions[key] = GroundMotion(
                 synthetic.acceleration,
                 synthetic.dt,
-                name=f"synthetic stand-in for {key}",
+                name=f"synthetic stand-in for {RECORD_NAMES[key]} (seed {seed + 1})",
                 source=f"synthetic (seed {seed + 1}); {name} not found",
             )
     return motions

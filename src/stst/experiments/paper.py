@@ -19,13 +19,43 @@ from pathlib import Path
 
 import numpy as np
 
-from stst.errors import check_positive
+from stst.envelope import PAPER_TABLE_LIMITS, Trip
+from stst.errors import check_choice, check_positive
 from stst.experiments import dt_study as dts
 from stst.experiments import earthquake as eq
 from stst.experiments.sine import PAPER_TABLE2, SINE_AMPLITUDE_M, run_sine_tests
 from stst.report import Report
 
-__all__ = ["STAGES", "TABLE_KEYS", "paper_row", "run_paper"]
+__all__ = [
+    "STAGES",
+    "TABLE_KEYS",
+    "RESULTS",
+    "FIGURE_RUNS",
+    "MOTIONS_HINT",
+    "paper_row",
+    "outcome_text",
+    "run_paper",
+]
+
+RESULTS = ("figures", "all", "none")
+"""Which runs :func:`run_paper` saves as HDF5: those drawn in Figures 8–11 (default), all, or none."""
+
+FIGURE_RUNS = (
+    "table3_pid_none",
+    "table3_pid-vff_none",
+    "table3_tvcm-vpf_none",
+    "table4_el_centro_tvcm-vpf_stt",
+    "table4_el_centro_tvcm-vpf_delay_stst",
+    "table4_taft_tvcm-vpf_stt",
+    "table4_taft_tvcm-vpf_delay_stst",
+)
+"""The runs behind Figures 8–11, saved by default."""
+
+MOTIONS_HINT = (
+    "the records were not found: synthetic stand-ins were used; for the real ones pass --motions DIR "
+    "or set STST_MOTIONS (a folder holding " + ", ".join(eq.RECORD_FILES.values()) + ")"
+)
+"""What :func:`run_paper` says when it falls back on synthetic motions."""
 
 STAGES = (
     "sine tests (Table 2)",
@@ -90,6 +120,7 @@ def run_paper(
     out: str | Path,
     *,
     duration: float | None = None,
+    results: str = "figures",
     stage: Callable[[str], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict:
@@ -105,6 +136,10 @@ def run_paper(
     duration : float, optional
         Cap on the length of every earthquake run [s] (for quick checks); the
         records' full length by default (the Δt study uses 20 s).
+    results : {'figures', 'all', 'none'}
+        Which runs to save as HDF5 under ``out/results``: those of
+        :data:`FIGURE_RUNS` (about 70 MB with the records), all 24 (about
+        250 MB), or none.
     stage : callable, optional
         Called with each name of :data:`STAGES` as it starts.
     progress : callable, optional
@@ -113,9 +148,13 @@ def run_paper(
     Returns
     -------
     dict
-        Keys ``table2``, ``table3``, ``table4``, ``dt_study``, ``motions``,
-        ``paper`` (the paper's tables), ``files`` (what was written), ``answer``
-        (the Δt study's conclusion in words).
+        Keys ``table2``, ``table3``, ``table4`` (each row with ``status``,
+        ``abort`` and ``peak_table_displacement_m``; no metrics unless
+        ``status`` is ``'ok'``), ``table_limits`` (the envelope of the paper's
+        table), ``dt_study``, ``motions``, ``synthetic`` (whether stand-ins were
+        used), ``notes`` (what the user should know, e.g. :data:`MOTIONS_HINT`),
+        ``paper`` (the paper's tables), ``files`` (what was written, relative
+        to ``out``), ``answer`` (the Δt study's conclusion in words).
 
     Examples
     --------
@@ -129,11 +168,25 @@ def run_paper(
 
     if duration is not None:
         check_positive("duration", duration)
+    check_choice("results", results, RESULTS)
     motion_set = eq.paper_motions(motions)  # a bad folder is refused before anything runs
     out = Path(out)
     (out / "results").mkdir(parents=True, exist_ok=True)
     tell = stage or (lambda name: None)
-    files: list[str] = []
+    files: list[str] = []  # relative to out
+    names = {key: _record_name(key, m) for key, m in motion_set.items()}
+    synthetic = any(m.source.startswith("synthetic") for m in motion_set.values())
+
+    def figure(fig, name: str) -> None:
+        plots.save(fig, out / name)
+        files.append(name)
+
+    def save(runs: dict, table: str) -> None:
+        for key, result in runs.items():
+            name = f"{table}_{key}"
+            if results == "all" or (results == "figures" and name in FIGURE_RUNS):
+                result.save_hdf5(out / "results" / f"{name}.h5")
+                files.append(f"results/{name}.h5")
 
     tell(STAGES[0])
     table2 = [r.table2_dict() for r in run_sine_tests()]
@@ -146,28 +199,35 @@ def run_paper(
             "command",
             "response",
             title=f"Figure 7: 2 mm, 2 Hz sine, {name.upper()} (virtual table)",
+            abort=_abort(run.summary),
         )
-        files.append(str(plots.save(fig, out / f"fig7_sine_{name}.png")))
+        figure(fig, f"fig7_sine_{name}.png")
 
     tell(STAGES[1])
     table3, runs3 = eq.table3(motion_set["el_centro"], duration=duration, progress=progress)
+    el_centro = names["el_centro"]
     for number, name in (("8", "pid"), ("8b", "pid-vff"), ("9", "tvcm-vpf")):
         fast = runs3[f"{name}_none"]["fast"]
+        title, abort = _judged(
+            table3,
+            f"Figure {number}: STST with {name.upper()}, {el_centro} at {eq.TABLE3_PGA_M_S2} m/s² (table)",
+            controller=name,
+            compensation="none",
+        )
         fig = plots.overlay(
             fast.time,
             [
                 ("displacement", "mm", 1e3 * fast["target_d"], 1e3 * fast["table_d"]),
                 ("acceleration", "m/s²", fast["target_a"], fast["table_a"]),
             ],
-            "command",
+            "target",
             "response",
-            title=f"Figure {number}: STST with {name.upper()}, El Centro at {eq.TABLE3_PGA_M_S2} m/s² (table)",
+            title=title,
+            zoom=_window(fast.time, fast["target_a"]),
+            abort=abort,
         )
-        files.append(str(plots.save(fig, out / f"fig{number}_stst_{name}.png")))
-    for key, result in runs3.items():
-        path = out / "results" / f"table3_{key}.h5"
-        result.save_hdf5(path)
-        files.append(str(path))
+        figure(fig, f"fig{number}_stst_{name}.png")
+    save(runs3, "table3")
 
     tell(STAGES[2])
     table4, runs4 = eq.table4(motion_set, duration=duration, progress=progress)
@@ -175,8 +235,17 @@ def run_paper(
         stt, stst = runs4[f"{quake}_tvcm-vpf_stt"], runs4[f"{quake}_tvcm-vpf_delay_stst"]
         step = int(round(stst["slow"].dt / stt["fast"].dt))
         n = min(stst["slow"].n_samples, stt["fast"]["d_roof"][::step].size)
+        time = stst["slow"].time[:n]
+        stt_a = stt["fast"]["abs_a_roof"][::step][:n]
+        title, abort = _judged(
+            table4,
+            f"Figure {number}: {names[quake]} at {eq.TABLE4_PGA_M_S2} m/s², TVCM-VPF, delay compensated",
+            earthquake=quake,
+            controller="tvcm-vpf",
+            compensation="delay",
+        )
         fig = plots.overlay(
-            stst["slow"].time[:n],
+            time,
             [
                 (
                     "roof displacement",
@@ -184,29 +253,22 @@ def run_paper(
                     1e3 * stt["fast"]["d_roof"][::step][:n],
                     1e3 * stst["slow"]["d_roof"][:n],
                 ),
-                (
-                    "roof acceleration",
-                    "m/s²",
-                    stt["fast"]["abs_a_roof"][::step][:n],
-                    stst["slow"]["abs_a_roof"][:n],
-                ),
+                ("roof acceleration", "m/s²", stt_a, stst["slow"]["abs_a_roof"][:n]),
             ],
             "STT",
             "STST",
-            title=f"Figure {number}: {quake.replace('_', ' ').title()} at {eq.TABLE4_PGA_M_S2} m/s², "
-            "TVCM-VPF, delay compensated",
+            title=title,
+            zoom=_window(time, stt_a),
+            abort=abort,
         )
-        files.append(str(plots.save(fig, out / f"fig{number}_stst_vs_stt_{quake}.png")))
-    for key, result in runs4.items():
-        path = out / "results" / f"table4_{key}.h5"
-        result.save_hdf5(path)
-        files.append(str(path))
+        figure(fig, f"fig{number}_stst_vs_stt_{quake}.png")
+    save(runs4, "table4")
     damping = eq.tld_damping_sensitivity(motion_set, duration=duration, progress=progress)
     stability = eq.loop_stability()
 
     tell(STAGES[3])
     study = dts.dt_study(motion_set["el_centro"], duration=duration or 20.0, progress=progress)
-    files.append(str(plots.save(plots.dt_study_figure(study), out / "fig_dt_study.png")))
+    figure(plots.dt_study_figure(study), "fig_dt_study.png")
     answer = _dt_answer(study)
 
     tell(STAGES[4])
@@ -214,32 +276,87 @@ def run_paper(
         "table2": table2,
         "table3": table3,
         "table4": table4,
+        "table_limits": PAPER_TABLE_LIMITS.to_dict(),
         "table4_tld_damping": damping,
         "stability": stability,
         "dt_study": study,
         "answer": answer,
-        "motions": {k: {"name": m.name, "source": m.source} for k, m in motion_set.items()},
+        "motions": {k: {"name": names[k], "source": m.source} for k, m in motion_set.items()},
+        "synthetic": synthetic,
+        "notes": [MOTIONS_HINT] if synthetic else [],
+        "results_saved": results,
         "paper": {"table2": PAPER_TABLE2, "table3": eq.PAPER_TABLE3, "table4": eq.PAPER_TABLE4},
     }
-    report_path = out / "report.html"
-    _write_report(report_path, summary, files)
-    files.append(str(report_path))
+    files.append("report.html")
+    _write_report(out / "report.html", summary, files)
     summary["files"] = files
     return summary
+
+
+def _record_name(key: str, motion) -> str:
+    """The name shown for an earthquake: the paper's, or the synthetic stand-in's own label."""
+    return motion.name if motion.source.startswith("synthetic") else eq.RECORD_NAMES[key]
+
+
+def _abort(outcome: dict) -> tuple[float, str] | None:
+    """``(time, reason)`` for :func:`stst.plots.overlay` when the interlock stopped a run."""
+    trip = outcome.get("abort")
+    if trip is None:
+        return None
+    run = f" ({trip['run']})" if trip.get("run") else ""
+    return trip["time_s"], f"{trip['limit']} limit{run}"
+
+
+def _judged(rows: list[dict], title: str, **keys) -> tuple[str, tuple[float, str] | None]:
+    """The figure's title and abort note from the outcome of its row in ``rows``."""
+    row = next(r for r in rows if all(r[k] == v for k, v in keys.items()))
+    if row["status"] == "diverged":
+        title += f" — diverged (peak > {eq.DIVERGENCE_FACTOR:g}× the reference's)"
+    return title, _abort(row)
+
+
+def _window(time: np.ndarray, acceleration: np.ndarray) -> tuple[float, float] | None:
+    from stst.plots import strong_motion_window
+
+    return strong_motion_window(time, acceleration) if time.size > 2 and np.any(acceleration) else None
+
+
+def outcome_text(row: dict, values: bool = True) -> str:
+    """How a row's run ended, in words: ``'ok'``, ``'diverged'`` or the interlock's trip.
+
+    ``values=False`` leaves out the value and the limit (for narrow tables).
+
+    Examples
+    --------
+    >>> outcome_text({"status": "aborted", "abort": {"limit": "valve", "value": 10.01, "limit_value": 10.0,
+    ...               "unit": "V", "time_s": 9.003, "run": "STST"}})
+    'aborted at t = 9.003 s: valve limit (|10.01| V > 10 V) (STST)'
+    >>> outcome_text({"status": "diverged", "abort": None})
+    'diverged'
+    """
+    trip = row.get("abort")
+    if trip is not None:
+        fields = {k: trip[k] for k in ("limit", "value", "limit_value", "unit", "time_s")}
+        text = Trip(**fields).describe(values)
+        return f"{text} ({trip['run']})" if trip.get("run") else text
+    return row.get("status", "ok")
 
 
 def _dt_answer(rows: list[dict]) -> str:
     lines = []
     for table in sorted({r["table"] for r in rows}):
         err = {
-            (r["targets"], r["dt_s"]): r["roof_displacement_nrmse_pct"] for r in rows if r["table"] == table
+            (r["targets"], r["dt_s"]): r["roof_displacement_nrmse_pct"]
+            for r in rows
+            if r["table"] == table and r.get("status", "ok") == "ok"
         }
         steps = sorted({d for _, d in err})
         first, last = steps[0], steps[-1]
-        wins = sum(err[("explicit", d)] < err[("displacement", d)] for d in steps)
+        both = [d for d in steps if ("explicit", d) in err and ("displacement", d) in err]
+        wins = sum(err[("explicit", d)] < err[("displacement", d)] for d in both)
         text = (
             f"{table} table: the paper's explicit targets beat displacement-only targets at {wins} of "
-            f"{len(steps)} steps; their roof-displacement error grows from {err[('explicit', first)]:.1f} % at "
+            f"{len(both)} steps; their roof-displacement error grows from {err[('explicit', first)]:.1f} % at "
             f"Δt = 1/{round(1 / first)} s to {err[('explicit', last)]:.1f} % at 1/{round(1 / last)} s"
         )
         if ("explicit-cubic", first) in err:
@@ -265,43 +382,77 @@ def _write_report(path: Path, s: dict, files: list[str]) -> None:
         ["earthquake", "record", "source"],
         [[k, v["name"], v["source"]] for k, v in s["motions"].items()],
     )
-    if any(v["source"].startswith("synthetic") for v in s["motions"].values()):
+    if s["synthetic"]:
         report.paragraph(
-            "Some records were not found: synthetic stand-ins were used; the numbers are not the paper's tests.",
+            "Synthetic stand-ins were used for records that were not found, so these numbers are not the paper's "
+            "tests: " + MOTIONS_HINT + ".",
             note=True,
         )
+    limits = s["table_limits"]
+    report.paragraph(
+        f"The virtual table's envelope (assumed; the paper gives none): stroke ±{limits['stroke_m']:g} m, "
+        f"velocity ±{limits['velocity_m_s']:g} m/s, acceleration ±{limits['acceleration_m_s2']:g} m/s², "
+        f"valve drive ±{limits['valve_v']:g} V, payload {limits['payload_kg']:g} kg. A test that leaves it is "
+        "stopped by the interlock and ramped to rest, as a controller would; such a row is marked 'aborted' and "
+        "has no metrics. A test whose response exceeds its reference (STT or whole structure) "
+        f"{eq.DIVERGENCE_FACTOR:g}-fold is marked 'diverged'."
+    )
 
     def add(title, name, label_keys):
         body = []
         for r in s[name]:
             p = paper_row(name, r, s["paper"][name])
+            status = r.get("status", "ok")
             dev, corr = r["amplitude_deviation_pct"], r["correlation_pct"]
-            if r.get("diverged"):
-                dev = corr = "diverged"
+            if status != "ok":
+                dev = corr = outcome_text(r)
+            peak = r.get("peak_table_displacement_m")
             body.append(
                 [
                     *(r[k] for k in label_keys),
+                    status,
+                    "" if peak is None else f"{1e3 * peak:.1f}",
                     dev,
                     p.get("amplitude_deviation_pct"),
                     corr,
                     p.get("correlation_pct"),
                 ]
             )
-        report.table(title, [*label_keys, "amp. dev. [%]", "paper", "corr. [%]", "paper"], body)
+        headers = ["status", "peak table d [mm]", "amp. dev. [%]", "paper", "corr. [%]", "paper"]
+        report.table(title, [*label_keys, *headers], body)
 
     report.heading("Table 2: sine tests")
-    add("2 mm sines (simulated beside the paper)", "table2", ["frequency_hz", "controller"])
+    report.table(
+        "2 mm sines (simulated beside the paper)",
+        ["frequency_hz", "controller", "amp. dev. [%]", "paper", "corr. [%]", "paper"],
+        [
+            [
+                r["frequency_hz"],
+                r["controller"],
+                r["amplitude_deviation_pct"],
+                paper_row("table2", r, s["paper"]["table2"]).get("amplitude_deviation_pct"),
+                r["correlation_pct"],
+                paper_row("table2", r, s["paper"]["table2"]).get("correlation_pct"),
+            ]
+            for r in s["table2"]
+        ],
+    )
     for name in eq.CONTROLLER_GAINS:
         report.figure(f"fig7_sine_{name}.png", f"Figure 7 ({name}): command vs response, 2 Hz")
-    report.heading("Table 3: STST under El Centro, table command vs response")
+    report.heading(f"Table 3: STST under {s['motions']['el_centro']['name']}, table target vs response")
     add(
         f"PGA {eq.TABLE3_PGA_M_S2} m/s² (compensation 'none' is the paper's protocol)",
         "table3",
         ["controller", "compensation", "response"],
     )
-    report.figure("fig8_stst_pid.png", "Figure 8: STST with PID")
-    report.figure("fig8b_stst_pid-vff.png", "Figure 8b: STST with PID and velocity feedforward")
-    report.figure("fig9_stst_tvcm-vpf.png", "Figure 9: STST with TVCM-VPF")
+    for number, name, what in (
+        ("8", "pid", "PID"),
+        ("8b", "pid-vff", "PID and velocity feedforward"),
+        ("9", "tvcm-vpf", "TVCM-VPF"),
+    ):
+        row = next(r for r in s["table3"] if r["controller"] == name and r["compensation"] == "none")
+        note = "" if row["status"] == "ok" else f" ({outcome_text(row)})"
+        report.figure(f"fig{number}_stst_{name}.png", f"Figure {number}: STST with {what}{note}")
     report.heading("Table 4: STST vs STT, top floor")
     add(
         f"PGA {eq.TABLE4_PGA_M_S2} m/s² (the paper reports TVCM-VPF without compensation)",
@@ -319,14 +470,15 @@ def _write_report(path: Path, s: dict, files: list[str]) -> None:
     )
     report.table(
         "Without compensation, with more sloshing damping in the tanks (TVCM-VPF)",
-        ["earthquake", "TLD damping ratio", "response", "amp. dev. [%]", "corr. [%]"],
+        ["earthquake", "TLD damping ratio", "response", "status", "amp. dev. [%]", "corr. [%]"],
         [
             [
                 r["earthquake"],
                 r["tld_damping_ratio"],
                 r["response"],
-                r["amplitude_deviation_pct"],
-                r["correlation_pct"],
+                r["status"],
+                r["amplitude_deviation_pct"] if r["status"] == "ok" else outcome_text(r),
+                r["correlation_pct"] if r["status"] == "ok" else outcome_text(r),
             ]
             for r in s["table4_tld_damping"]
         ],
@@ -351,8 +503,17 @@ def _write_report(path: Path, s: dict, files: list[str]) -> None:
             for r in s["stability"]
         ],
     )
-    report.figure("fig10_stst_vs_stt_el_centro.png", "Figure 10: El Centro")
-    report.figure("fig11_stst_vs_stt_taft.png", "Figure 11: Taft")
+    for number, quake in ((10, "el_centro"), (11, "taft")):
+        row = next(
+            r
+            for r in s["table4"]
+            if (r["earthquake"], r["controller"], r["compensation"]) == (quake, "tvcm-vpf", "delay")
+        )
+        note = "" if row["status"] == "ok" else f" ({outcome_text(row)})"
+        report.figure(
+            f"fig{number}_stst_vs_stt_{quake}.png",
+            f"Figure {number}: {s['motions'][quake]['name']}, STST vs STT{note}",
+        )
     report.heading("Δt study: explicit vs displacement-only targets")
     report.paragraph(s["answer"])
     report.table(
@@ -371,5 +532,10 @@ def _write_report(path: Path, s: dict, files: list[str]) -> None:
     )
     report.figure("fig_dt_study.png", "Error of the roof response against Δt")
     report.heading("Files")
-    report.table("Written", ["file"], [[Path(f).name] for f in files])
+    saved = {"figures": "the runs drawn in Figures 8–11", "all": "every run", "none": "no run"}
+    report.paragraph(
+        f"HDF5 results of {saved[s['results_saved']]} (stst paper --results figures|all|none); each holds the "
+        "run's signals with units, its configuration and its outcome (status, abort)."
+    )
+    report.files("Written", [f for f in files if f != "report.html"])
     report.write(path)
