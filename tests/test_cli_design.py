@@ -49,8 +49,9 @@ def test_paper_sine_json_shape():
     res = runner.invoke(app, ["paper", "sine", "--json"])
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
-    keys = {"frequency_hz", "controller", "amplitude_deviation_pct", "correlation_pct", "delay_ms"}
+    keys = {"frequency_hz", "controller", "amplitude_deviation_pct", "correlation_pct", "delay_ms", "status"}
     assert len(out["table2"]) == 8 and all(set(r) == keys for r in out["table2"])
+    assert all(r["status"] == "ok" for r in out["table2"])  # 2 mm sines stay far inside the envelope
     assert {r["controller"] for r in out["table2"]} == {"pid", "tvcm-vpf"}
     assert len(out["paper"]["table2"]) == 8
     assert runner.invoke(app, ["paper", "sine"]).exit_code == 0

@@ -148,3 +148,40 @@ def test_the_probe_is_made_in_the_nearest_existing_folder_and_removed(tmp_path, 
     existing = tmp_path / "old.png"
     existing.write_text("x")
     assert check_output_file("png", existing) == existing and existing.read_text() == "x"
+
+
+@pytest.fixture
+def read_only_mount(tmp_path):
+    """A real read-only file system (a tmpfs mounted ro); skipped where mounting is not allowed."""
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(folder)], capture_output=True, check=False
+    )
+    if mounted.returncode != 0:
+        pytest.skip("cannot mount a read-only tmpfs here (needs root): " + mounted.stderr.decode().strip())
+    yield folder
+    subprocess.run(["umount", str(folder)], check=False)
+
+
+def test_paper_out_on_a_real_read_only_file_system_fails_fast(read_only_mount):
+    start = time.monotonic()
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from stst.cli import main; main()",
+            "paper",
+            "--out",
+            str(read_only_mount / "x"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2 and time.monotonic() - start < 10.0
+    assert result.stderr.splitlines() == [
+        f"error: out: expected a writable folder, got '{read_only_mount / 'x'}' "
+        f"(read-only file system in '{read_only_mount}')"
+    ]

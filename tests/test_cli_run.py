@@ -85,7 +85,10 @@ def test_json_and_all_formats(tmp_path):
     # 100·|max|y| − max|r||/max|r|, 100·rms(y − r)/rms(r)), recomputed here with plain numpy
     fast, slow = api["fast"], api["slow"]
     assert summary["peak_interface_d_m"] == pytest.approx(np.max(np.abs(slow["d_roof"])), rel=1e-12)
-    assert summary["peak_table_d_m"] == pytest.approx(np.max(np.abs(fast["table_d"])), rel=1e-12)
+    assert summary["peak_table_displacement_m"] == pytest.approx(
+        np.max(np.abs(fast["table_true_d"])), rel=1e-12
+    )
+    assert summary["status"] == "ok" and summary["abort"] is None
     for short in ("d", "a"):
         r, y = fast[f"target_{short}"], fast[f"table_{short}"]
         peak = np.max(np.abs(r))
@@ -176,3 +179,16 @@ def test_interrupted_save_leaves_no_result_file(tmp_path, monkeypatch):
 def test_help_lists_run():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0 and "run" in result.stdout
+
+
+def test_an_aborted_test_says_so_keeps_its_files_and_exits_1(tmp_path):
+    # a 0.5 mm stroke is left at once under the synthetic motion: the interlock trips
+    cfg = write(tmp_path, SHORT + "pga_m_s2 = 1.0\n[table.limits]\nstroke_m = 0.0005\n")
+    result = runner.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "--json", "--no-progress"])
+    assert result.exit_code == 1
+    summary = json.loads(result.stdout)["summary"]
+    assert summary["status"] == "aborted" and summary["abort"]["limit"] == "stroke"
+    assert summary["tracking_d_correlation_pct"] is None
+    assert f"short.toml: aborted at t = {summary['abort']['time_s']:.3f} s: stroke limit" in result.stderr
+    saved = load_hdf5(tmp_path / "out" / "short.h5")
+    assert saved.summary["status"] == "aborted" and saved.summary["abort"] == summary["abort"]

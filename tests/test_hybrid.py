@@ -153,3 +153,13 @@ def test_unstable_table_loop_is_refused_unless_overridden():
     with pytest.raises(StabilityError, match="gains: expected a stable closed loop"):
         HybridTest(paper_frame(), RigidMass(1.0), paper_table(), bad, dt=1 / 256)
     HybridTest(paper_frame(), RigidMass(1.0), paper_table(), bad, dt=1 / 256, allow_unstable=True)
+
+
+def test_importing_the_loop_loads_neither_python_control_nor_matplotlib():
+    # they are needed only for the stability check and for figures, both imported on first use
+    import subprocess
+    import sys
+
+    code = "import sys, stst.hybrid; print(sorted({'control', 'matplotlib'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -1065,7 +1065,6 @@ def _summary(test: ConfiguredTest, result) -> dict[str, Any]:
         "interface": label,
         "peak_interface_d_m": float(np.max(np.abs(slow[f"d_{label}"]))),
         "peak_interface_abs_a_m_s2": float(np.max(np.abs(slow[f"abs_a_{label}"]))),
-        "peak_table_d_m": float(np.max(np.abs(fast["table_d"]))),
         "peak_table_a_m_s2": float(np.max(np.abs(fast["table_a"]))),
         "motion_pga_m_s2": test.motion.pga,
         **result.summary,  # status, abort, peak_table_displacement_m from the loop

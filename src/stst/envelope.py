@@ -201,11 +201,13 @@ class TableLimits:
         object.__setattr__(self, "ramp_deceleration_m_s2", ramp)
         object.__setattr__(self, "settle_s", check_nonnegative("settle_s", self.settle_s))
         bounds = tuple(
-            (name, bound, _UNITS[name])
-            for name, bound in zip(
-                LIMIT_NAMES,
-                (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.valve_v),
-                strict=True,
+            (index, name, bound, _UNITS[name])
+            for index, (name, bound) in enumerate(
+                zip(
+                    LIMIT_NAMES,
+                    (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.valve_v),
+                    strict=True,
+                )
             )
             if bound is not None
         )
@@ -243,14 +245,11 @@ class TableLimits:
         >>> TableLimits(valve_v=10.0).check(0.0, 0.0, 0.0, -10.5).limit
         'valve'
         """
-        for (name, bound, unit), value in zip(self._bounds, self._values(d, v, a, u), strict=True):
-            if not abs(value) <= bound:  # NaN trips too
-                return Trip(name, float(value), bound, unit)
+        values = (d, v, a, u)
+        for index, name, bound, unit in self._bounds:
+            if not abs(values[index]) <= bound:  # NaN trips too
+                return Trip(name, float(values[index]), bound, unit)
         return None
-
-    def _values(self, d: float, v: float, a: float, u: float) -> list[float]:
-        values = {"stroke": d, "velocity": v, "acceleration": a, "valve": u}
-        return [values[name] for name, _, _ in self._bounds]
 
     def to_dict(self) -> dict:
         """As a JSON-ready dict (None for a limit that is not watched).

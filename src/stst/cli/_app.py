@@ -24,6 +24,7 @@ import contextlib
 import errno
 import json
 import os
+import re
 import sys
 import tempfile
 import warnings
@@ -81,18 +82,34 @@ def collect_warnings() -> Iterator[list[warnings.WarningMessage]]:
         yield caught
 
 
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
 def warning_messages(caught: list[warnings.WarningMessage]) -> list[str]:
-    """The distinct messages of ``caught``, in the order first raised.
+    """The distinct warnings of ``caught``, in the order first raised.
+
+    Messages that differ only in their numbers (the same model warning from
+    several runs) count as one: the first is kept and the others counted.
 
     Examples
     --------
     >>> with collect_warnings() as caught:
-    ...     for _ in range(3):
-    ...         warnings.warn("shallow tank")
+    ...     for height in (0.0121, 0.012, 0.0121):
+    ...         warnings.warn(f"wave {height} m exceeds 0.3 x depth")
+    ...     warnings.warn("shallow tank")
     >>> warning_messages(caught)
-    ['shallow tank']
+    ['wave 0.0121 m exceeds 0.3 x depth (and 1 more like it)', 'shallow tank']
     """
-    return list(dict.fromkeys(str(w.message) for w in caught))
+    groups: dict[str, list[str]] = {}
+    for w in caught:
+        message = str(w.message)
+        similar = groups.setdefault(_NUMBER.sub("#", message), [])
+        if message not in similar:
+            similar.append(message)
+    return [
+        first if not others else f"{first} (and {len(others)} more like it)"
+        for first, *others in groups.values()
+    ]
 
 
 def print_warnings(caught: list[warnings.WarningMessage]) -> None:

@@ -161,8 +161,8 @@ def paper(
     results: Annotated[
         str,
         typer.Option(
-            help="HDF5 results to save: 'figures' (the runs of Figures 8-11, about 70 MB), 'all' (24 runs, "
-            "about 250 MB) or 'none'."
+            help="HDF5 results to save: 'figures' (the runs of Figures 8-11, about 90 MB), 'all' (24 runs, "
+            "about 300 MB) or 'none'."
         ),
     ] = "figures",
     json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
@@ -344,8 +344,8 @@ def sine(json: bool = typer.Option(False, "--json", help="Print one JSON object.
         table.add_row(
             f"{r['frequency_hz']:g}",
             r["controller"],
-            f"{r['amplitude_deviation_pct']:.2f} | {_fmt(p['amplitude_deviation_pct'])}",
-            f"{r['correlation_pct']:.2f} | {_fmt(p['correlation_pct'])}",
-            f"{r['delay_ms']:.2f} | {_fmt(p['delay_ms'])}",
+            f"{_fmt(r['amplitude_deviation_pct'])} | {_fmt(p['amplitude_deviation_pct'])}",
+            f"{_fmt(r['correlation_pct'])} | {_fmt(p['correlation_pct'])}",
+            f"{_fmt(r['delay_ms'])} | {_fmt(p['delay_ms'])}",
         )
     stdout_console().print(table)

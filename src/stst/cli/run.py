@@ -96,6 +96,14 @@ def save_result(result, folder: Path, stem: str, formats: tuple[str, ...]) -> li
     return written
 
 
+def _outcome(summary: dict) -> str:
+    """``'aborted at t = 0.293 s: stroke limit (|0.002| m > 0.002 m)'``, or ``'diverged'``."""
+    from stst.envelope import Trip
+
+    trip = summary.get("abort")
+    return summary["status"] if trip is None else Trip(**trip).describe()
+
+
 def _pct(value: Any) -> str:
     return "—" if value is None else f"{value:.2f}"
 
@@ -118,7 +126,9 @@ def run_command(
     The whole file is validated (and every object built) before the run
     starts; files are written only when the run has finished, each atomically.
     Prints the peak interface (roof) response and the table's tracking of its
-    target (amplitude deviation, correlation, normalised RMS error).
+    target (amplitude deviation, correlation, normalised RMS error). A test
+    that the table's interlock aborted, or that diverged, is said so on stderr,
+    its files are still written, and the exit code is 1.
     """
     from stst.config import build, load_config
 
@@ -148,9 +158,11 @@ def run_command(
     print_warnings(caught)
     written = save_result(result, out, config.stem, formats)
     summary = result.summary
+    if summary["status"] != "ok":
+        typer.secho(f"{config.name}: {_outcome(summary)}", err=True, fg=typer.colors.RED)
     if json:
         print_json({"summary": summary, "files": [str(p) for p in written]})
-        return
+        raise typer.Exit(code=0 if summary["status"] == "ok" else 1)
     console = stdout_console()
     kind = "STST (hybrid)" if summary["kind"] == "stst" else "STT (whole structure)"
     console.print(
@@ -164,7 +176,7 @@ def run_command(
         f"{label} acceleration (absolute) \\[m/s²]",
         f"{summary['peak_interface_abs_a_m_s2']:.3f}",
     )
-    peaks.add_row("table displacement \\[mm]", f"{1e3 * summary['peak_table_d_m']:.3f}")
+    peaks.add_row("table displacement \\[mm]", f"{1e3 * summary['peak_table_displacement_m']:.3f}")
     peaks.add_row("table acceleration \\[m/s²]", f"{summary['peak_table_a_m_s2']:.3f}")
     console.print(peaks)
     tracking = Table("tracking", "amplitude deviation \\[%]", "correlation \\[%]", "NRMSE \\[%]")
@@ -178,3 +190,5 @@ def run_command(
     console.print(tracking)
     for path in written:
         console.print(f"wrote {path}")
+    if summary["status"] != "ok":
+        raise typer.Exit(code=1)

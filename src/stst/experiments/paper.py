@@ -138,8 +138,8 @@ def run_paper(
         records' full length by default (the Δt study uses 20 s).
     results : {'figures', 'all', 'none'}
         Which runs to save as HDF5 under ``out/results``: those of
-        :data:`FIGURE_RUNS` (about 70 MB with the records), all 24 (about
-        250 MB), or none.
+        :data:`FIGURE_RUNS` (about 90 MB with the records), all 24 (about
+        300 MB), or none.
     stage : callable, optional
         Called with each name of :data:`STAGES` as it starts.
     progress : callable, optional
@@ -405,7 +405,7 @@ def _write_report(path: Path, s: dict, files: list[str]) -> None:
             status = r.get("status", "ok")
             dev, corr = r["amplitude_deviation_pct"], r["correlation_pct"]
             if status != "ok":
-                dev = corr = outcome_text(r)
+                dev, corr = outcome_text(r), "—"
             peak = r.get("peak_table_displacement_m")
             body.append(
                 [
@@ -478,7 +478,7 @@ def _write_report(path: Path, s: dict, files: list[str]) -> None:
                 r["response"],
                 r["status"],
                 r["amplitude_deviation_pct"] if r["status"] == "ok" else outcome_text(r),
-                r["correlation_pct"] if r["status"] == "ok" else outcome_text(r),
+                r["correlation_pct"] if r["status"] == "ok" else "—",
             ]
             for r in s["table4_tld_damping"]
         ],

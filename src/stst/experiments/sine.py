@@ -144,6 +144,9 @@ class SineTestRow:
         Fitted response amplitude / reference amplitude.
     model_amplitude_ratio, model_delay_ms : float
         The same from the frequency response of the sampled loop (python-control).
+    status : {'ok', 'aborted', 'diverged'}
+        How the run ended (the table's interlock); the simulated metrics are
+        None unless ``'ok'``.
 
     Examples
     --------
@@ -153,13 +156,14 @@ class SineTestRow:
 
     frequency_hz: float
     controller: str
-    amplitude_deviation_pct: float
-    correlation_pct: float
-    delay_ms: float
-    phase_delay_ms: float
-    amplitude_ratio: float
+    amplitude_deviation_pct: float | None
+    correlation_pct: float | None
+    delay_ms: float | None
+    phase_delay_ms: float | None
+    amplitude_ratio: float | None
     model_amplitude_ratio: float
     model_delay_ms: float
+    status: str = "ok"
 
     def table2_dict(self) -> dict:
         """The keys of Table 2: frequency, controller, deviation, correlation, delay.
@@ -171,10 +175,17 @@ class SineTestRow:
         Examples
         --------
         >>> list(SineTestRow(2.0, "pid", 1.0, 99.0, 5.0, 5.0, 0.99, 0.99, 5.0).table2_dict())
-        ['frequency_hz', 'controller', 'amplitude_deviation_pct', 'correlation_pct', 'delay_ms']
+        ['frequency_hz', 'controller', 'amplitude_deviation_pct', 'correlation_pct', 'delay_ms', 'status']
         """
         d = asdict(self)
-        keys = ("frequency_hz", "controller", "amplitude_deviation_pct", "correlation_pct", "delay_ms")
+        keys = (
+            "frequency_hz",
+            "controller",
+            "amplitude_deviation_pct",
+            "correlation_pct",
+            "delay_ms",
+            "status",
+        )
         return {k: d[k] for k in keys}
 
 
@@ -244,9 +255,31 @@ def run_sine_tests(
         for name in controllers:
             ctrl = _controller(name, fs, pid_gains, tvc_gains)
             res = track(table, ctrl, d, v, a, allow_unstable=allow_unstable)
+            ratio, model_delay = sine_response(discrete_closed_loop(table, ctrl), [f])
+            status = res.summary["status"]
+            if status != "ok":  # the interlock stopped it: no metrics to quote
+                none = dict.fromkeys(
+                    (
+                        "amplitude_deviation_pct",
+                        "correlation_pct",
+                        "delay_ms",
+                        "phase_delay_ms",
+                        "amplitude_ratio",
+                    )
+                )
+                rows.append(
+                    SineTestRow(
+                        f,
+                        name,
+                        **none,
+                        model_amplitude_ratio=float(ratio[0]),
+                        model_delay_ms=1e3 * float(model_delay[0]),
+                        status=status,
+                    )
+                )
+                continue
             r_win, y_win = d[start:stop], res.d[start:stop]
             amp_fit, _ = metrics.sine_fit(y_win, fs, f)
-            ratio, model_delay = sine_response(discrete_closed_loop(table, ctrl), [f])
             rows.append(
                 SineTestRow(
                     frequency_hz=f,
