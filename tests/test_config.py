@@ -404,7 +404,7 @@ def test_allow_unstable_skips_the_stability_check():
     assert cfg["controller"]["gains"] == gains
 
 
-def test_pid_with_velocity_feedforward_preset_and_inline(tmp_path):
+def test_pid_with_velocity_feedforward_preset_and_inline():
     # The preset is stst.control.PAPER_PID_VFF_GAINS; an inline kvff reaches the controller.
     from stst.config import build, config_from_dict
     from stst.control import PAPER_PID_VFF_GAINS
