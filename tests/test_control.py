@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import control
 import numpy as np
 import pytest
 
@@ -21,6 +22,7 @@ from stst.control import (
     feedforward_cancelling_slow_pole,
     gain_margin,
     gains_for_characteristics,
+    plant_tf,
     routh,
     routh_first_column,
     sine_response,
@@ -28,7 +30,7 @@ from stst.control import (
     spectral_radius,
 )
 from stst.errors import ParameterError, StabilityError
-from stst.table import PAPER_FS_HZ, PAPER_PLANT, ShakingTable, paper_table
+from stst.table import PAPER_FS_HZ, PAPER_PLANT, PlantParameters, ShakingTable, paper_table, plant_polynomials
 from stst.tracking import track
 
 FS = PAPER_FS_HZ
@@ -271,3 +273,38 @@ def test_velocity_feedforward_removes_the_integrator_lag():
     d = 0.002 * np.sin(w * t)
     res = track(table, PIDController(g, FS), d, 0.002 * w * np.cos(w * t), -(w**2) * d)
     assert metrics.phase_delay(d[n0:], res.d[n0:], FS, 2.0) == pytest.approx(delay_v[2], abs=5e-5)
+
+
+def test_plant_tf_and_tvc_loop_are_built_on_plant_polynomials():
+    # Eq. 10 once: plant_tf is plant_polynomials; the TVC loop (Eq. 11) equals
+    # W0 F_r / (1 + W0 F_y) formed by python-control from plant_tf, to 1e-12.
+    num, den = plant_polynomials(PAPER_PLANT)
+    w0 = plant_tf(PAPER_PLANT)
+    assert np.array_equal(w0.num[0][0], num) and np.array_equal(w0.den[0][0], den)
+    g = TVCGains(0.2, -0.02, 6e-5, 0.2, 0.008, 1e-5)
+    f_r = control.tf([g.kar, g.kvr, g.kdr], [1.0])
+    f_y = control.tf([g.kaf, g.kvf, g.kdf], [1.0])
+    by_hand = control.feedback(w0, f_y) * f_r
+    s = 2j * np.pi * np.array([0.1, 1.0, 10.0, 50.0])
+    h = np.asarray(closed_loop_tf(PAPER_PLANT, g)(s))
+    assert h == pytest.approx(np.asarray(by_hand(s)), rel=1e-12)
+    kv, om, xi0 = PAPER_PLANT.kv, PAPER_PLANT.omega0, PAPER_PLANT.xi0
+    cubic = (1 / om**2, 2 * xi0 / om + kv * g.kaf, 1 + kv * g.kvf, kv * g.kdf)
+    assert routh(PAPER_PLANT, g).coefficients == pytest.approx(cubic, rel=1e-15)
+
+
+@pytest.mark.parametrize(("k0", "omega", "xi"), [(20.0, 70.0, 0.4), (5.0, 200.0, 1.5)])
+def test_design_matches_the_closed_form_inversion_of_eqs_13_to_15(k0, omega, xi):
+    # Closed form (design module docstring): 1 + Kv Kvf = (ω/ω0)², Kdf = k0 (ω/ω0)²/Kv,
+    # Kaf = 2 (ξω − ξ0ω0)/(Kv ω0²); overdamped ξ = 1.5 included.
+    p = PlantParameters(34.0, 125.66, 0.095)
+    g = gains_for_characteristics(p, k0, omega, xi)
+    ratio = (omega / p.omega0) ** 2
+    expected = (
+        (ratio - 1) / p.kv,
+        k0 * ratio / p.kv,
+        2 * (xi * omega - p.xi0 * p.omega0) / (p.kv * p.omega0**2),
+    )
+    assert (g.kvf, g.kdf, g.kaf) == pytest.approx(expected, rel=1e-12)
+    eq = equivalent_characteristics(p, g)
+    assert (eq.k0, eq.omega, eq.xi) == pytest.approx((k0, omega, xi), rel=1e-12)

@@ -13,7 +13,9 @@ from stst.table import (
     Sensor,
     ShakingTable,
     TableSensors,
+    continuous_matrices,
     paper_table,
+    plant_polynomials,
 )
 from stst.units import m_to_mm, mm_to_m
 
@@ -165,3 +167,27 @@ def test_damping_override_and_sample_rate_check():
         ShakingTable(PAPER_PLANT, 2048.0, delay_samples=1.5)
     with pytest.raises(ParameterError, match="bogus"):
         paper_table(bogus=1)
+
+
+def assert_same_tf(a, b, c, d, ref_num, ref_den):
+    # C (sI − A)⁻¹ B + D equals ref_num/ref_den to 1e-12 relative at 40 points s = jω up to
+    # 1e4 rad/s (beyond Nyquist at 2048 Hz), more than the degree of either: the rational
+    # functions are equal. (scipy's ss2tf loses ~1e-10 of the numerator to cancellation.)
+    s = 1j * np.geomspace(1e-1, 1e4, 40)
+    h = np.array([(c @ np.linalg.solve(si * np.eye(a.shape[0]) - a, b) + d)[0, 0] for si in s])
+    ref = np.polyval(ref_num, s) / np.polyval(ref_den, s)
+    assert np.max(np.abs(h - ref) / np.abs(ref)) <= 1e-12
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.002])
+def test_continuous_matrices_realise_plant_polynomials(tau):
+    # Eq. 10 once: the state space of the table has x/u = W0(s) of plant_polynomials,
+    # times the valve lag 1/(τ s + 1); and x/F_r = −1000/(m_t ω0² (s²/ω0² + 2ξ0 s/ω0 + 1)).
+    mass = 500.0
+    A, B, C, D = continuous_matrices(PAPER_PLANT, tau, mass)
+    num, den = plant_polynomials(PAPER_PLANT)
+    lag = [tau, 1.0] if tau > 0 else [1.0]
+    assert_same_tf(A, B[:, :1], C[:1], D[:1, :1], num, np.polymul(den, lag))
+    k_h = mass * PAPER_PLANT.omega0**2
+    oil = np.polydiv(den, [1.0, 0.0])[0]  # Eq. 10's oil column, without the valve integrator
+    assert_same_tf(A, B[:, 1:], C[:1], D[:1, 1:], [-m_to_mm(1.0) / k_h], oil)

@@ -59,13 +59,15 @@ __all__ = [
     "run_status",
     "padded_rows",
     "LIMIT_NAMES",
+    "LIMIT_UNITS",
     "PAPER_TABLE_LIMITS",
 ]
 
 LIMIT_NAMES = ("stroke", "velocity", "acceleration", "valve")
 """The quantities the interlock watches, in the order it checks them."""
 
-_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "valve": "V"}
+LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "valve": "V"}
+"""The unit of each watched quantity (and of its limit)."""
 
 
 @dataclass(frozen=True)
@@ -201,7 +203,7 @@ class TableLimits:
         object.__setattr__(self, "ramp_deceleration_m_s2", ramp)
         object.__setattr__(self, "settle_s", check_nonnegative("settle_s", self.settle_s))
         bounds = tuple(
-            (index, name, bound, _UNITS[name])
+            (index, name, bound, LIMIT_UNITS[name])
             for index, (name, bound) in enumerate(
                 zip(
                     LIMIT_NAMES,

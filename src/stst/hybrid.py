@@ -53,6 +53,7 @@ from stst.envelope import Trip, follow_ramp, padded_rows, ramp_to_rest, run_stat
 from stst.errors import Described, ParameterError, check_choice, check_nonnegative
 from stst.ideal_table import IdealTable
 from stst.integrators import CentralDifference
+from stst.kernels import ENGINES
 from stst.motions import GroundKinematics
 from stst.profiles import PROFILES, profile_at, samples_per_step
 from stst.results import Result, SignalGroup, kinematic_signals
@@ -97,6 +98,14 @@ class HybridTest:
         (refused by default with a :class:`~stst.errors.StabilityError`). A
         controller at another rate than the table is refused regardless.
 
+    engine : {'auto', 'python', 'compiled'}
+        Which loop runs the test: the compiled one (:mod:`stst.kernels`, needs
+        numba) when every block has a kernel, else the Python reference with a
+        one-line :class:`~stst.kernels.FastPathNotice` saying why (``'auto'``,
+        the default); always the Python reference (``'python'``); or the
+        compiled one, refused before the run when it cannot be (``'compiled'``).
+        Both give the same signals to round-off.
+
     A specimen heavier than the table's payload (``table.limits.payload_kg``)
     is refused.
 
@@ -122,6 +131,7 @@ class HybridTest:
         latency_samples: int = 0,
         lead_s: float = 0.0,
         allow_unstable: bool = False,
+        engine: str = "auto",
     ):
         if not isinstance(structure, Structure):
             raise ParameterError(
@@ -155,6 +165,7 @@ class HybridTest:
             raise ParameterError("latency_samples", "an integer >= 0", latency_samples)
         self.latency_samples = int(latency_samples)
         self.lead_s = check_nonnegative("lead_s", lead_s)
+        self.engine = check_choice("engine", engine, ENGINES)
         check_payload(table, specimen.mass, "specimen")
         check_carried_mass(table, specimen.mass)
         if not self.ideal:
@@ -164,6 +175,8 @@ class HybridTest:
             if not allow_unstable:
                 check_closed_loop_stability(table, controller)
         self.integrator = CentralDifference(structure, dt)
+        if self.engine == "compiled":
+            self._compiled()  # refused now rather than at run time
 
     def run(
         self,
@@ -214,6 +227,74 @@ class HybridTest:
         response = np.zeros((3, steps + 1, nd))  # d, v, a of the NS
         fed_back = np.zeros(steps + 1)
 
+        signals = (target, command, measured, true, valve, force, response, fed_back)
+        grounds = (g_a, g_v, g_d, c_a, c_v, c_d, ag_slow)
+        limits = getattr(self.table, "limits", None)
+        if self._compiled():
+            from stst.kernels.runner import run_compiled
+
+            signals, status, trip, last, i = run_compiled(self, steps, signals, grounds, progress)
+        else:
+            signals, status, trip, last, i = self._run_python(steps, signals, grounds, progress)
+        target, command, measured, true, valve, force, response, fed_back = signals
+        if status != "ok":
+            target, command, measured, true, valve, force = (
+                x[: last + 1] for x in (target, command, measured, true, valve, force)
+            )
+            if not self.ideal:
+                target[-1], command[-1] = target[-2], command[-2]
+            response, fed_back = response[:, : i + 1], fed_back[: i + 1]
+            ag_slow, vg_slow, dg_slow = ag_slow[: i + 1], vg_slow[: i + 1], dg_slow[: i + 1]
+
+        slow: dict[str, tuple[np.ndarray, str]] = {}
+        for j, label in enumerate(self.structure.labels):
+            name = label.replace(" ", "_")
+            slow[f"d_{name}"] = (response[0, :, j], "m")
+            slow[f"v_{name}"] = (response[1, :, j], "m/s")
+            slow[f"a_{name}"] = (response[2, :, j], "m/s^2")
+            slow[f"abs_a_{name}"] = (response[2, :, j] + ag_slow, "m/s^2")
+        slow["ground_a"] = (ag_slow, "m/s^2")
+        slow["ground_v"] = (vg_slow, "m/s")
+        slow["ground_d"] = (dg_slow, "m")
+        slow["interface_force"] = (fed_back, "N")
+        fast = {
+            **kinematic_signals("target", target),
+            **kinematic_signals("command", command),
+            **kinematic_signals("table", measured),
+            **kinematic_signals("table_true", true),
+            "valve_command": (valve, "V"),
+            "specimen_force": (force[:, 0], "N"),
+            "specimen_true_force": (force[:, 1], "N"),
+            "table_load": (force[:, 2], "N"),
+        }
+        return Result(
+            groups={"slow": SignalGroup("slow", dt, slow), "fast": SignalGroup("fast", 1.0 / fs, fast)},
+            config={
+                "dt_s": dt,
+                "fs_hz": fs,
+                "profile": self.profile,
+                "latency_samples": self.latency_samples,
+                "lead_s": self.lead_s,
+                "ideal_table": self.ideal,
+                "duration_s": steps * dt,
+                "limits": None if limits is None else limits.to_dict(),
+            },
+            summary=run_status(status, trip, true[:, 0]),
+        )
+
+    def _compiled(self) -> bool:
+        """Whether the compiled loop runs this test (see ``engine``)."""
+        from stst.kernels import use_compiled
+        from stst.kernels.runner import check_compilable
+
+        return use_compiled(self.engine, lambda: check_compilable(self))
+
+    def _run_python(self, steps, signals, grounds, progress):
+        """The reference loop: the blocks' own Python methods, sample by sample."""
+        n, dt, fs, lead = self.n, self.dt, self.fs, self.lead_s
+        target, command, measured, true, valve, force, response, fed_back = signals
+        g_a, g_v, g_d, c_a, c_v, c_d, ag_slow = grounds
+        total = target.shape[0]
         table, controller, specimen, cdm = self.table, self.controller, self.specimen, self.integrator
         table.reset()
         if controller is not None:
@@ -288,50 +369,7 @@ class HybridTest:
         elif status == "ok" and not self.ideal:
             target[-1] = target[-2]
             command[-1] = command[-2]
-        if status != "ok":
-            target, command, measured, true, valve, force = (
-                x[: last + 1] for x in (target, command, measured, true, valve, force)
-            )
-            if not self.ideal:
-                target[-1], command[-1] = target[-2], command[-2]
-            response, fed_back = response[:, : i + 1], fed_back[: i + 1]
-            ag_slow, vg_slow, dg_slow = ag_slow[: i + 1], vg_slow[: i + 1], dg_slow[: i + 1]
-
-        slow: dict[str, tuple[np.ndarray, str]] = {}
-        for j, label in enumerate(self.structure.labels):
-            name = label.replace(" ", "_")
-            slow[f"d_{name}"] = (response[0, :, j], "m")
-            slow[f"v_{name}"] = (response[1, :, j], "m/s")
-            slow[f"a_{name}"] = (response[2, :, j], "m/s^2")
-            slow[f"abs_a_{name}"] = (response[2, :, j] + ag_slow, "m/s^2")
-        slow["ground_a"] = (ag_slow, "m/s^2")
-        slow["ground_v"] = (vg_slow, "m/s")
-        slow["ground_d"] = (dg_slow, "m")
-        slow["interface_force"] = (fed_back, "N")
-        fast = {
-            **kinematic_signals("target", target),
-            **kinematic_signals("command", command),
-            **kinematic_signals("table", measured),
-            **kinematic_signals("table_true", true),
-            "valve_command": (valve, "V"),
-            "specimen_force": (force[:, 0], "N"),
-            "specimen_true_force": (force[:, 1], "N"),
-            "table_load": (force[:, 2], "N"),
-        }
-        return Result(
-            groups={"slow": SignalGroup("slow", dt, slow), "fast": SignalGroup("fast", 1.0 / fs, fast)},
-            config={
-                "dt_s": dt,
-                "fs_hz": fs,
-                "profile": self.profile,
-                "latency_samples": self.latency_samples,
-                "lead_s": self.lead_s,
-                "ideal_table": self.ideal,
-                "duration_s": steps * dt,
-                "limits": None if limits is None else limits.to_dict(),
-            },
-            summary=run_status(status, trip, true[:, 0]),
-        )
+        return (target, command, measured, true, valve, force, response, fed_back), status, trip, last, i
 
     @staticmethod
     def _measure(specimen, meas, k, measured, true, force) -> None:

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from stst.arith import matvec
 from stst.errors import (
     Described,
     ParameterError,
@@ -174,7 +175,7 @@ def cdm_step(
     >>> cdm_step(*co, np.array([1.0]), np.array([1.0]), np.zeros(1))   # (2 - ω²Δt²) d - d
     array([0.99])
     """
-    return A_inv @ (force - B @ d - D @ d_prev)
+    return matvec(A_inv, force - matvec(B, d) - matvec(D, d_prev))
 
 
 def cdm_start(

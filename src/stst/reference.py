@@ -37,10 +37,13 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg
 
+from stst.arith import dot, foh_update, matvec
 from stst.control import check_same_rate
 from stst.envelope import follow_ramp, padded_rows, ramp_to_rest, run_status
-from stst.errors import Described, ParameterError
+from stst.errors import Described, ParameterError, check_choice
 from stst.integrators import CentralDifference
+from stst.kernels import ENGINES, use_compiled
+from stst.kernels.stt import check_stt_compilable, run_stt_compiled
 from stst.motions import GroundKinematics
 from stst.profiles import profile_at, samples_per_step
 from stst.results import Result, SignalGroup, kinematic_signals
@@ -160,14 +163,14 @@ class StructureSpecimen(Specimen):
     def step(self, d: float, v: float, a: float) -> float:
         """Advance to the next sample under table acceleration ``a`` and return the base shear [N]."""
         if self._a_prev is not None:
-            self._x = self._phi @ self._x + self._g0 * self._a_prev + self._g1 * a
+            self._x = foh_update(self._phi, self._g0, self._g1, self._x, self._a_prev, a)
         self._a_prev = a
         n = self.structure.n_dof
         self.displacement, self.velocity = self._x[:n], self._x[n:]
-        self.acceleration = -(self._Minv_K @ self.displacement + self._Minv_C @ self.velocity) - (
+        self.acceleration = -(matvec(self._Minv_K, self.displacement) + matvec(self._Minv_C, self.velocity)) - (
             self.structure.influence * a
         )
-        return float(self._row @ (self.acceleration + self.structure.influence * a))
+        return dot(self._row, self.acceleration + self.structure.influence * a)
 
 
 def shaking_table_test(
@@ -178,6 +181,7 @@ def shaking_table_test(
     *,
     duration: float | None = None,
     progress: Callable[[int, int], None] | None = None,
+    engine: str = "auto",
 ) -> Result:
     """The conventional shaking table test: the table tracks the ground motion carrying the whole structure.
 
@@ -199,7 +203,10 @@ def shaking_table_test(
     duration : float, optional
         Test length [s]; the record's by default.
     progress : callable, optional
-        Called as ``progress(done, total)`` every 256 samples.
+        Called as ``progress(done, total)`` every 256 samples (every second of
+        samples on the compiled loop).
+    engine : {'auto', 'python', 'compiled'}
+        The loop, as for :class:`~stst.hybrid.HybridTest`.
 
     Returns
     -------
@@ -221,6 +228,7 @@ def shaking_table_test(
     >>> r["fast"].n_samples
     1025
     """
+    check_choice("engine", engine, ENGINES)
     fs = table.fs
     total = int(np.floor(ground.run_length(duration) * fs + 1e-9)) + 1
     g_a, g_v, g_d = ground.at(np.arange(total) / fs)
@@ -239,6 +247,40 @@ def shaking_table_test(
     table.reset()
     controller.reset()
     specimen.reset(1.0 / fs)
+    limits = getattr(table, "limits", None)
+    arrays = (command, measured, true, valve, shear, disp, acc)
+    if use_compiled(engine, lambda: check_stt_compilable(specimen, table, controller)):
+        arrays, status, trip = run_stt_compiled(specimen, table, controller, arrays, progress)
+    else:
+        arrays, status, trip = _stt_python(specimen, table, controller, arrays, progress)
+    command, measured, true, valve, shear, disp, acc = arrays
+    signals = {
+        **kinematic_signals("command", command),
+        **kinematic_signals("table", measured),
+        **kinematic_signals("table_true", true),
+        "valve_command": (valve, "V"),
+        "base_shear": (shear, "N"),
+    }
+    for j, label in enumerate(structure.labels):
+        name = label.replace(" ", "_")
+        signals[f"d_{name}"] = (disp[:, j], "m")
+        signals[f"abs_a_{name}"] = (acc[:, j], "m/s^2")
+    return Result(
+        groups={"fast": SignalGroup("fast", 1.0 / fs, signals)},
+        config={
+            "fs_hz": fs,
+            "duration_s": (total - 1) / fs,
+            "test": "shaking table test",
+            "limits": None if limits is None else limits.to_dict(),
+        },
+        summary=run_status(status, trip, true[:, 0]),
+    )
+
+
+def _stt_python(specimen, table, controller, arrays, progress):
+    """The STT's reference loop: the blocks' own methods, sample by sample."""
+    command, measured, true, valve, shear, disp, acc = arrays
+    structure, fs, total = specimen.structure, table.fs, command.shape[0]
     limits = getattr(table, "limits", None)
     watched = limits is not None and limits.watched
     trip = None
@@ -286,27 +328,7 @@ def shaking_table_test(
         command, measured, true, valve, shear, disp, acc = (
             x[: last + 1] for x in (command, measured, true, valve, shear, disp, acc)
         )
-    signals = {
-        **kinematic_signals("command", command),
-        **kinematic_signals("table", measured),
-        **kinematic_signals("table_true", true),
-        "valve_command": (valve, "V"),
-        "base_shear": (shear, "N"),
-    }
-    for j, label in enumerate(structure.labels):
-        name = label.replace(" ", "_")
-        signals[f"d_{name}"] = (disp[:, j], "m")
-        signals[f"abs_a_{name}"] = (acc[:, j], "m/s^2")
-    return Result(
-        groups={"fast": SignalGroup("fast", 1.0 / fs, signals)},
-        config={
-            "fs_hz": fs,
-            "duration_s": (total - 1) / fs,
-            "test": "shaking table test",
-            "limits": None if limits is None else limits.to_dict(),
-        },
-        summary=run_status(status, trip, true[:, 0]),
-    )
+    return (command, measured, true, valve, shear, disp, acc), status, trip
 
 
 def coupled_simulation(

@@ -54,8 +54,9 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
 
+from stst.arith import dot, matvec
+from stst.discretise import discretise
 from stst.envelope import PAPER_TABLE_LIMITS, TableLimits
 from stst.errors import (
     Described,
@@ -78,7 +79,7 @@ __all__ = [
     "paper_table",
     "check_carried_mass",
     "check_payload",
-    "zoh_matrices",
+    "plant_polynomials",
     "quantise",
     "continuous_matrices",
 ]
@@ -147,6 +148,38 @@ class PlantParameters:
         {'kv': 34.0, 'omega0': 125.0, 'xi0': 0.1}
         """
         return {"kv": self.kv, "omega0": self.omega0, "xi0": self.xi0}
+
+
+def plant_polynomials(plant: PlantParameters) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of W0(s) (Eq. 10), highest power of s first.
+
+    ``W0(s) = Kv / (s (s²/ω0² + 2 ξ0 s/ω0 + 1))``, command [V] → displacement [mm].
+    The one place Eq. 10 is written: the transfer function, the closed loops and
+    the gain design of :mod:`stst.control` are built on it, and the state space of
+    :func:`continuous_matrices` realises it.
+
+    Parameters
+    ----------
+    plant : PlantParameters
+        Kv [(mm/s)/V], ω0 [rad/s], ξ0.
+
+    Returns
+    -------
+    num : numpy.ndarray, shape (1,)
+        ``[Kv]``.
+    den : numpy.ndarray, shape (4,)
+        ``[1/ω0², 2 ξ0/ω0, 1, 0]``.
+
+    Examples
+    --------
+    >>> num, den = plant_polynomials(PlantParameters(kv=34.0, omega0=10.0, xi0=0.1))
+    >>> num.tolist(), den.tolist()
+    ([34.0], [0.01, 0.02, 1.0, 0.0])
+    """
+    if not isinstance(plant, PlantParameters):
+        raise ParameterError("plant", "a PlantParameters", plant)
+    w0 = plant.omega0
+    return np.array([plant.kv]), np.array([1.0 / w0**2, 2.0 * plant.xi0 / w0, 1.0, 0.0])
 
 
 @dataclass(frozen=True)
@@ -301,6 +334,9 @@ def continuous_matrices(
 
     States ``[x (mm), ẋ (mm/s), z (mm)]`` plus ``u_v (V)`` with a valve lag;
     inputs ``[u (V), F_r (N)]``; outputs ``[x (mm), ẋ (mm/s), ẍ (mm/s²)]``.
+    Without the valve lag, the transfer function from u to x is W0(s) of
+    :func:`plant_polynomials` (Eq. 10). :class:`ShakingTable` discretises these
+    matrices with :func:`stst.discretise.discretise` (zero-order hold).
 
     Parameters
     ----------
@@ -342,34 +378,6 @@ def continuous_matrices(
     d = np.zeros((3, 2))
     d[2, 1] = force
     return a, b, c, d
-
-
-def zoh_matrices(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation: ``Ad = e^{A dt}``, ``Bd = ∫0^dt e^{A s} ds B``.
-
-    Parameters
-    ----------
-    a, b : numpy.ndarray
-        Continuous state and input matrices.
-    dt : float
-        Sampling period [s].
-
-    Returns
-    -------
-    Ad, Bd : numpy.ndarray
-
-    Examples
-    --------
-    >>> ad, bd = zoh_matrices(np.array([[0.0]]), np.array([[2.0]]), 0.5)
-    >>> float(ad[0, 0]), float(bd[0, 0])
-    (1.0, 1.0)
-    """
-    n, m = b.shape
-    block = np.zeros((n + m, n + m))
-    block[:n, :n] = a
-    block[:n, n:] = b
-    phi = scipy.linalg.expm(block * dt)
-    return phi[:n, :n], phi[:n, n:]
 
 
 class ShakingTable:
@@ -475,7 +483,7 @@ class ShakingTable:
         self.limits = limits
         a, b, c, d = continuous_matrices(plant, self.valve_time_constant_s, self.table_mass_kg)
         self._a_cont, self._b_cont, self._c, self._d = a, b, c, d
-        self._ad, self._bd = zoh_matrices(a, b, self.dt)
+        self._ad, self._bd = discretise(a, b, self.dt, hold="zoh")
         self._flow_limit_v = (
             None if self.velocity_limit_m_s is None else m_to_mm(self.velocity_limit_m_s) / plant.kv
         )
@@ -555,7 +563,8 @@ class ShakingTable:
             u = math.copysign(self._flow_limit_v, u)
             self.limit_events["velocity"] += 1
         self._force = float(reaction_force_n)
-        self._x = self._ad @ self._x + self._bd @ np.array([u, self._force])
+        bd = self._bd
+        self._x = matvec(self._ad, self._x) + (bd[:, 0] * u + bd[:, 1] * self._force)
         if self.stroke_limit_m is not None:
             self._end_stop()
         self._measurement = self._measure()
@@ -629,7 +638,7 @@ class ShakingTable:
         c = self._c
         true_d = mm_to_m(float(x[0]))
         true_v = mm_to_m(float(x[1]))
-        true_a = mm_to_m(float(c[2] @ x + self._d[2, 1] * self._force))
+        true_a = mm_to_m(dot(c[2], x) + self._d[2, 1] * self._force)
         s = self.sensors
         return TableMeasurement(
             s.displacement.read(true_d, self.rng),

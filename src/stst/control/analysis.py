@@ -48,7 +48,7 @@ from stst.control import check_same_rate
 from stst.control.pid import PIDController, PIDGains
 from stst.control.tvc import TVCController, TVCGains
 from stst.errors import Described, ParameterError, StabilityError
-from stst.table import PlantParameters
+from stst.table import PlantParameters, plant_polynomials
 
 __all__ = [
     "plant_tf",
@@ -69,7 +69,7 @@ __all__ = [
 
 
 def plant_tf(plant: PlantParameters) -> control.TransferFunction:
-    """W0(s) of Eq. 10, command [V] → displacement [mm].
+    """W0(s) of Eq. 10, command [V] → displacement [mm] (:func:`stst.table.plant_polynomials`).
 
     Parameters
     ----------
@@ -85,14 +85,15 @@ def plant_tf(plant: PlantParameters) -> control.TransferFunction:
     >>> [round(float(p.real), 3) for p in sorted(w0.poles(), key=abs)][:1]
     [0.0]
     """
-    w0 = plant.omega0
-    return control.tf([plant.kv], [1.0 / w0**2, 2.0 * plant.xi0 / w0, 1.0, 0.0])
+    return control.tf(*plant_polynomials(plant))
 
 
 def _tvc_polynomials(plant: PlantParameters, g: TVCGains) -> tuple[np.ndarray, np.ndarray]:
-    kv, w0, xi0 = plant.kv, plant.omega0, plant.xi0
-    num = kv * np.array([g.kar, g.kvr, g.kdr])
-    den = np.array([1.0 / w0**2, 2.0 * xi0 / w0 + kv * g.kaf, 1.0 + kv * g.kvf, kv * g.kdf])
+    # Eq. 11 from Eq. 10: u = F_r(s) r − F_y(s) y around W0 = N/D gives
+    # y/r = N F_r / (D + N F_y), F_r = Kar s² + Kvr s + Kdr, F_y = Kaf s² + Kvf s + Kdf.
+    num_p, den_p = plant_polynomials(plant)
+    num = np.convolve(num_p, [g.kar, g.kvr, g.kdr])
+    den = np.polyadd(den_p, np.convolve(num_p, [g.kaf, g.kvf, g.kdf]))
     return num, den
 
 
@@ -172,14 +173,15 @@ def equivalent_characteristics(plant: PlantParameters, gains: TVCGains) -> Equiv
     >>> round(eq.xi, 3)
     0.395
     """
-    kv, w0, xi0 = plant.kv, plant.omega0, plant.xi0
-    factor = 1.0 + kv * gains.kvf
-    if factor <= 0.0:
+    # The TVC cubic a3 s³ + a2 s² + a1 s + a0, divided by a1 = 1 + Kv Kvf, is the
+    # unity-feedback characteristic polynomial s (s²/ω² + 2ξ s/ω + 1) + k0 of Eq. 10
+    # with (k0, ω, ξ): Eqs. 13–15.
+    _, den = _tvc_polynomials(plant, gains)
+    a3, a2, a1, a0 = (float(c) for c in den)
+    if a1 <= 0.0:
         return EquivalentCharacteristics(math.nan, math.nan, math.nan)
-    k0 = kv * gains.kdf / factor
-    omega = w0 * math.sqrt(factor)
-    xi = (0.5 * kv * gains.kaf * w0**2 + xi0 * w0) / omega
-    return EquivalentCharacteristics(k0, omega, xi)
+    omega = math.sqrt(a1 / a3)
+    return EquivalentCharacteristics(a0 / a1, omega, a2 * omega / (2.0 * a1))
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,9 @@ characteristics (k0, ω, ξ):
 
     1 + Kv Kvf = (ω/ω0)²,   Kdf = k0 (1 + Kv Kvf)/Kv,   Kaf = 2 (ξω − ξ0ω0)/(Kv ω0²).
 
+That is the desired cubic s (s²/ω² + 2ξ s/ω + 1) + k0 (Eq. 10 with (k0, ω, ξ)
+closed by unity feedback), scaled by (ω/ω0)², minus the plant's denominator
+(:func:`stst.table.plant_polynomials`), over Kv, which is how it is computed.
 ω < ω0 gives Kvf < 0, velocity positive feedback (Eqs. 16–18). The feedforward
 keeps unit static gain (Kdr = Kdf) and, with Kar = 0, places the zero −Kdr/Kvr
 on the slow real closed-loop pole p: Kvr = Kdr/|p| (paper §3.2).
@@ -26,7 +29,7 @@ import numpy as np
 from stst.control.analysis import _tvc_polynomials, routh
 from stst.control.tvc import TVCGains
 from stst.errors import Described, StabilityError, check_positive
-from stst.table import PlantParameters
+from stst.table import PlantParameters, plant_polynomials
 
 __all__ = ["slow_pole", "feedforward_cancelling_slow_pole", "gains_for_characteristics"]
 
@@ -129,11 +132,14 @@ def gains_for_characteristics(
     k0 = check_positive("k0", k0)
     omega = check_positive("omega", omega)
     xi = check_positive("xi", xi)
-    kv, w0, xi0 = plant.kv, plant.omega0, plant.xi0
-    factor = (omega / w0) ** 2
-    kvf = (factor - 1.0) / kv
-    kdf = k0 * factor / kv
-    kaf = 2.0 * (xi * omega - xi0 * w0) / (kv * w0**2)
+    # The desired cubic is that of Eq. 10 with (k0, ω, ξ) in unity feedback, scaled to
+    # the TVC cubic's leading 1/ω0²; the feedback adds Kv (Kaf s² + Kvf s + Kdf) to the
+    # plant's denominator (Eq. 11), so it is the difference over Kv.
+    eq_num, eq_den = plant_polynomials(PlantParameters(k0, omega, xi, allow_unusual_damping=True))
+    num_p, den_p = plant_polynomials(plant)
+    target = np.polyadd(eq_den, eq_num)
+    target = target * (den_p[0] / target[0])
+    kaf, kvf, kdf = (float(c) for c in (target - den_p)[1:] / num_p[0])
     feedback = TVCGains(kdf, kvf, kaf, kdf, 0.0, 0.0)
     report = routh(plant, feedback)
     if not report.stable and not allow_unstable:

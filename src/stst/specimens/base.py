@@ -41,8 +41,8 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.linalg import expm
 
+from stst.discretise import foh_matrices  # re-exported: the FOH lives in stst.discretise
 from stst.errors import Described, ParameterError, check_finite_array, check_positive
 
 __all__ = [
@@ -322,53 +322,6 @@ class Assembly(Specimen):
     def step(self, d: float, v: float, a: float) -> float:
         """Sum of the parts' forces (see :meth:`Specimen.step`)."""
         return sum(s.step(d, v, a) for s in self.specimens)
-
-
-def foh_matrices(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact discretisation of ``ẋ = A x + B u`` with ``u`` linear between samples.
-
-    Returns ``(Phi, G0, G1)`` such that ``x_k = Phi x_{k-1} + G0 u_{k-1} + G1 u_k``
-    exactly when ``u`` is the linear interpolant of its samples (first-order
-    hold), from one matrix exponential of the augmented system
-    ``[[A dt, B dt, 0], [0, 0, I], [0, 0, 0]]``.
-
-    Parameters
-    ----------
-    A : array_like, shape (n, n)
-        State matrix.
-    B : array_like, shape (n, m)
-        Input matrix.
-    dt : float
-        Sample period [s], > 0.
-
-    Returns
-    -------
-    Phi, G0, G1 : numpy.ndarray
-        Shapes (n, n), (n, m), (n, m).
-
-    Examples
-    --------
-    >>> # x' = u with u ramping 0 -> 1 over dt = 2: x grows by the area 1
-    >>> Phi, G0, G1 = foh_matrices([[0.0]], [[1.0]], 2.0)
-    >>> float(Phi[0, 0] * 0 + G0[0, 0] * 0 + G1[0, 0] * 1)
-    1.0
-    """
-    dt = check_positive("dt", dt)
-    A = check_finite_array("A", A, ndim=2)
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ParameterError("A", "a square matrix", Described(f"shape {A.shape}"))
-    B = check_finite_array("B", B, ndim=2, shape=(n, None))
-    m = B.shape[1]
-    aug = np.zeros((n + 2 * m, n + 2 * m))
-    aug[:n, :n] = A * dt
-    aug[:n, n : n + m] = B * dt
-    aug[n : n + m, n + m :] = np.eye(m)
-    E = expm(aug)
-    Phi = E[:n, :n]
-    gamma_1 = E[:n, n : n + m]  # response to a held u_{k-1}
-    gamma_2 = E[:n, n + m :]  # response to the increment u_k - u_{k-1}
-    return Phi, gamma_1 - gamma_2, gamma_2
 
 
 def run_specimen(

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from stst.arith import foh_update
 from stst.errors import check_choice, check_nonnegative, check_positive
 from stst.specimens.base import Specimen, foh_matrices
 
@@ -98,7 +99,7 @@ class LinearOscillator(Specimen):
         if self.attachment == "ground":
             return self._mass * a + self.damping * v + self.stiffness * d
         if self._a_prev is not None:
-            self._x = self._phi @ self._x + self._g0 * self._a_prev + self._g1 * a
+            self._x = foh_update(self._phi, self._g0, self._g1, self._x, self._a_prev, a)
         self._a_prev = a
         return -(self.stiffness * float(self._x[0]) + self.damping * float(self._x[1]))
 

@@ -43,6 +43,7 @@ import warnings
 
 import numpy as np
 
+from stst.arith import dot, foh_update
 from stst.errors import ParameterError, check_finite_array, check_nonnegative, check_positive
 from stst.specimens.base import ModelValidityWarning, Specimen, foh_matrices
 from stst.specimens.tank import Tank, force_ratio, wall_elevation_factors
@@ -124,7 +125,7 @@ class LinearTLD(Specimen):
     @property
     def wall_elevation(self) -> float:
         """Free-surface elevation at the wall ``x = 0`` at the last sample [m]."""
-        return -float(self._wall @ self._x[: self.omegas.size])
+        return -dot(self._wall, self._x[: self.omegas.size])
 
     def frequency_response(self, frequency: float | np.ndarray) -> np.ndarray:
         """Analytic small-amplitude ``F/(m_w a)`` at ``frequency`` [Hz] (complex).
@@ -154,7 +155,7 @@ class LinearTLD(Specimen):
     def step(self, d: float, v: float, a: float) -> float:
         """Advance the modes (exact FOH) and return the base shear [N]."""
         if self._a_prev is not None:
-            self._x = self._phi @ self._x + self._g0 * self._a_prev + self._g1 * a
+            self._x = foh_update(self._phi, self._g0, self._g1, self._x, self._a_prev, a)
         self._a_prev = a
         extra = 0.0
         if self.amplitude_damping > 0.0:
@@ -163,14 +164,39 @@ class LinearTLD(Specimen):
             zeta_extra = self.amplitude_damping * self._wall[0] * math.hypot(q1, v1 / w1) / self.tank.depth
             self._x[n] = v1 * math.exp(-2.0 * zeta_extra * w1 * self.dt)
             extra = 2.0 * self._modal_masses[0] * zeta_extra * w1 * self._x[n]
-        force = self._rigid_mass * a - float(self._force_row @ self._x) - extra
+        force = self._rigid_mass * a - dot(self._force_row, self._x) - extra
         if not self._warned and abs(self.wall_elevation) > self.max_wave_ratio * self.tank.depth:
             self._warned = True
-            warnings.warn(
-                f"LinearTLD: wall wave elevation {abs(self.wall_elevation):.3g} m exceeds "
-                f"{self.max_wave_ratio:g} x depth ({self.tank.depth:g} m); linear sloshing theory "
-                "is outside its small-amplitude range",
-                ModelValidityWarning,
-                stacklevel=2,
-            )
+            self.warn_validity(abs(self.wall_elevation), stacklevel=3)
         return force
+
+    def warn_validity(self, elevation: float, stacklevel: int = 2) -> None:
+        """Warn that the wall wave ``elevation`` [m] is beyond the model's small-amplitude range.
+
+        Issued once per :meth:`reset` by :meth:`step` (and by the compiled loop,
+        which watches the same elevation).
+
+        Parameters
+        ----------
+        elevation : float
+            The first wall elevation beyond ``max_wave_ratio`` × depth [m].
+        stacklevel : int
+            As for :func:`warnings.warn`.
+
+        Examples
+        --------
+        >>> import warnings
+        >>> from stst.specimens import paper_tank
+        >>> with warnings.catch_warnings(record=True) as caught:
+        ...     warnings.simplefilter("always")
+        ...     LinearTLD(paper_tank()).warn_validity(0.02)
+        >>> str(caught[0].message)[:45]
+        'LinearTLD: wall wave elevation 0.02 m exceeds'
+        """
+        warnings.warn(
+            f"LinearTLD: wall wave elevation {elevation:.3g} m exceeds "
+            f"{self.max_wave_ratio:g} x depth ({self.tank.depth:g} m); linear sloshing theory "
+            "is outside its small-amplitude range",
+            ModelValidityWarning,
+            stacklevel=stacklevel,
+        )

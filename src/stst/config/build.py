@@ -1,0 +1,371 @@
+"""Turning a validated test description into the objects it describes, and running them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from stst.config.schema import (
+    LIMIT_KEYS,
+    PID_GAINS,
+    SYNTHETIC_DURATION_S,
+    TABLE_OPTIONS,
+    TVC_GAINS,
+    TestConfig,
+    _at,
+)
+from stst.config.summary import _summary
+from stst.errors import Described, ParameterError, StabilityError
+
+
+@dataclass
+class ConfiguredTest:
+    """Every object of one configured test, ready to run.
+
+    Attributes
+    ----------
+    config : TestConfig
+    frame : Structure
+        The frame of ``[structure]``.
+    structure : Structure
+        What is integrated or carried: the frame (stst) or the frame with its
+        tanks (stt, :func:`~stst.reference.structure_with_tld`).
+    specimen : Specimen or None
+        The physical substructure (stst) or the one tank's model (stt).
+    table, controller
+        The transfer system (controller ``None`` for an ideal table).
+    motion : GroundMotion
+        The record as scaled.
+    ground : GroundKinematics
+        Its baseline-corrected kinematics.
+    duration : float or None
+        Test length [s] (the record's when None).
+    hybrid : HybridTest or None
+        The hybrid test (stst only).
+
+    Examples
+    --------
+    >>> from stst.config import config_from_dict
+    >>> cfg = config_from_dict({"test": {"dt_s": 1 / 256, "duration_s": 0.5},
+    ...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+    ...     "table": {"kind": "ideal"}, "motion": {"synthetic": True}})
+    >>> test = build(cfg)
+    >>> type(test.hybrid).__name__, test.run()["fast"].n_samples
+    ('HybridTest', 1025)
+    """
+
+    config: TestConfig
+    frame: Any
+    structure: Any
+    specimen: Any
+    table: Any
+    controller: Any
+    motion: Any
+    ground: Any
+    duration: float | None
+    hybrid: Any = None
+
+    def run(self, progress: Callable[[int, int], None] | None = None):
+        """Run the test; return the :class:`~stst.results.Result` (see :func:`run_config`)."""
+        from stst import __version__
+
+        if self.hybrid is not None:
+            result = self.hybrid.run(self.ground, duration=self.duration, progress=progress)
+        else:
+            from stst.reference import shaking_table_test
+
+            result = shaking_table_test(
+                self.structure,
+                self.table,
+                self.controller,
+                self.ground,
+                duration=self.duration,
+                progress=progress,
+            )
+        run = result.config
+        result.config = self.config.to_dict()
+        result.config["stst_version"] = __version__
+        if self.config.source is not None:
+            result.config["source"] = self.config.source
+        result.config["run"] = run
+        result.summary = _summary(self, result)
+        return result
+
+
+def _structure(c: dict):
+    from stst.structure import Structure, modal_damping, paper_frame, rayleigh_damping, shear_frame
+
+    if c.get("preset") == "paper-frame":
+        return paper_frame()
+    with _at("structure", {"masses": "structure.masses_kg", "stiffnesses": "structure.stiffnesses_n_m"}):
+        frame = shear_frame(c["masses_kg"], c["stiffnesses_n_m"], interface_dof=c["interface_dof"])
+        if c["damping"] == "rayleigh":
+            C = rayleigh_damping(frame.M, frame.K, c["damping_ratio"])
+        elif c["damping"] == "modal":
+            C = modal_damping(frame.M, frame.K, c["damping_ratio"])
+        else:
+            C = frame.C
+        return Structure(frame.M, C, frame.K, interface_dof=c["interface_dof"])
+
+
+def _unit(c: dict):
+    from stst.specimens import NSDTLD, LinearOscillator, LinearTLD, RigidMass, ShallowWaterTLD, Tank
+
+    model = c["model"]
+    names = {
+        "n_modes": "specimen.n_modes",
+        "damping_ratios": "specimen.damping_ratio",
+        "surface_factor": "specimen.surface_factor",
+        "amplitude_damping": "specimen.amplitude_damping",
+        "n_cells": "specimen.n_cells",
+        "substeps": "specimen.substeps",
+        "amplitude": "specimen.amplitude_m",
+        "mass": "specimen.mass_kg",
+        "stiffness": "specimen.stiffness_n_m",
+        "damping": "specimen.damping_n_s_m",
+        "length": "specimen.tank.length_m",
+        "width": "specimen.tank.width_m",
+        "depth": "specimen.tank.depth_m",
+    }
+    with _at("specimen", names):
+        if model in ("rigid-mass", "oscillator"):
+            if model == "rigid-mass":
+                return RigidMass(c["mass_kg"])
+            return LinearOscillator(
+                c["mass_kg"], c["stiffness_n_m"], c["damping_n_s_m"], attachment=c["attachment"]
+            )
+        t = c["tank"]
+        tank = Tank(length=t["length_m"], width=t["width_m"], depth=t["depth_m"])
+        if model == "linear-tld":
+            return LinearTLD(
+                tank,
+                n_modes=c["n_modes"],
+                damping_ratios=c.get("damping_ratio"),
+                surface_factor=c["surface_factor"],
+                amplitude_damping=c["amplitude_damping"],
+            )
+        if model == "shallow-water-tld":
+            return ShallowWaterTLD(
+                tank, n_cells=c["n_cells"], surface_factor=c["surface_factor"], substeps=c["substeps"]
+            )
+        return NSDTLD(tank, amplitude=c["amplitude_m"], mass_model=c["mass_model"])
+
+
+def _specimen(c: dict, seed: int):
+    from stst.specimens import ForceMeasurementTable, Replicated, Scaled
+
+    specimen = _unit(c)
+    n = c["units_on_table"]
+    if n > 1:
+        specimen = Replicated(specimen, n)
+    if c["measurement_table"]:
+        noisy = c["accel_noise_std_m_s2"] > 0 or c["force_noise_std_n"] > 0
+        specimen = ForceMeasurementTable(
+            specimen,
+            m_top=c["top_mass_kg"],
+            shell_mass=n * c["unit_shell_mass_kg"],
+            m_top_estimate=c["top_mass_estimate_kg"],
+            subtract_shells=c["subtract_shells"],
+            accel_noise_std=c["accel_noise_std_m_s2"],
+            force_noise_std=c["force_noise_std_n"],
+            rng=np.random.default_rng(seed) if noisy else None,
+        )
+    if c["force_scale"] != 1.0:
+        specimen = Scaled(specimen, c["force_scale"])
+    return specimen
+
+
+def _table(c: dict, fs: float):
+    from stst.envelope import TableLimits
+    from stst.ideal_table import IdealTable
+    from stst.table import PAPER_PLANT, PlantParameters, ShakingTable
+
+    limits = c.get("limits")
+    if limits is not None:
+        with _at("table.limits", {k: f"table.limits.{k}" for k in LIMIT_KEYS}):
+            limits = TableLimits(**limits)
+    if c["kind"] == "ideal":
+        return IdealTable(fs, derivatives=c["derivatives"], limits=limits)
+    options = {k: c[k] for k in TABLE_OPTIONS if k in c}
+    options["limits"] = limits
+    names = {k: f"table.{k}" for k in TABLE_OPTIONS}
+    names.update(
+        {"kv": "table.kv_mm_s_v", "omega0": "table.omega0_rad_s", "xi0": "table.xi0", "fs": "test.fs_hz"}
+    )
+    with _at("table", names):
+        if c["kind"] == "paper":
+            plant = PAPER_PLANT
+        else:
+            plant = PlantParameters(c["kv_mm_s_v"], c["omega0_rad_s"], c["xi0"])
+        return ShakingTable(plant, fs, **options)
+
+
+def _controller(c: dict, table, fs: float):
+    from stst.control import (
+        PAPER_PID_GAINS,
+        PAPER_PID_VFF_GAINS,
+        TABLE1_GAINS,
+        PIDGains,
+        TVCGains,
+        check_closed_loop_stability,
+        make_controller,
+    )
+
+    gains = c["gains"]
+    names = {k: f"controller.gains.{k}" for k in TVC_GAINS + PID_GAINS}
+    names.update({"gains": "controller.gains", "fs": "test.fs_hz"})
+    with _at("controller", names):
+        if gains == "table1":
+            gains = TABLE1_GAINS
+        elif gains == "paper-pid":
+            gains = PAPER_PID_GAINS
+        elif gains == "paper-pid-vff":
+            gains = PAPER_PID_VFF_GAINS
+        elif c["kind"] == "tvc":
+            gains = TVCGains(**gains)
+        else:
+            gains = PIDGains(**gains)
+        controller = make_controller(gains, fs)
+    if not c["allow_unstable"]:
+        try:
+            check_closed_loop_stability(table, controller)
+        except StabilityError as err:
+            expected = err.expected.replace(
+                "pass allow_unstable=True", "set controller.allow_unstable = true"
+            )
+            raise StabilityError("controller.gains", expected, err.given) from err
+    return controller
+
+
+def _motion(c: dict, test: dict):
+    from stst.motions import integrate, load_motion, synthetic_motion
+
+    names = {"dt": "motion.record_dt_s", "units": "motion.units", "pga": "motion.pga_m_s2"}
+    with _at("motion", names):
+        if c.get("synthetic"):
+            motion = synthetic_motion(
+                seed=test["seed"],
+                pga=c["pga_m_s2"],
+                duration=test.get("duration_s", SYNTHETIC_DURATION_S),
+                dt=c["record_dt_s"],
+            )
+        else:
+            motion = load_motion(c["file"], units=c.get("units"), dt=c.get("record_dt_s"))
+            if "pga_m_s2" in c:
+                motion = motion.scaled_to_pga(c["pga_m_s2"])
+        ground = integrate(motion, baseline=c["baseline"])
+    return motion, ground
+
+
+def _payload(c: dict, mass: float, name: str, what: str) -> None:
+    payload = (c.get("limits") or {}).get("payload_kg")
+    if payload is not None and mass > payload:
+        raise ParameterError(
+            name,
+            f"{what} of at most {payload:g} kg (table.limits.payload_kg)",
+            Described(f"{mass:g} kg"),
+        )
+
+
+def build(config: TestConfig) -> ConfiguredTest:
+    """Build every object of a validated configuration (checks that need them run here).
+
+    Parameters
+    ----------
+    config : TestConfig
+
+    Returns
+    -------
+    ConfiguredTest
+        Call its ``run(progress=None)``.
+
+    Raises
+    ------
+    ParameterError
+        Duration beyond the record, specimen heavier than the payload, a
+        parameter the models refuse (under its dotted key).
+    StabilityError
+        Δt beyond the CDM limit (``test.dt_s``), unstable gains (``controller.gains``).
+
+    Examples
+    --------
+    >>> from stst.config import config_from_dict
+    >>> cfg = config_from_dict({"test": {"kind": "stt", "duration_s": 0.5},
+    ...     "structure": {"preset": "paper-frame"},
+    ...     "specimen": {"model": "linear-tld", "units_on_table": 24},
+    ...     "table": {"kind": "paper"}, "controller": {"kind": "tvc"}, "motion": {"synthetic": True}})
+    >>> build(cfg).structure.n_dof
+    13
+    """
+    if not isinstance(config, TestConfig):
+        raise ParameterError("config", "a stst.config.TestConfig", Described(type(config).__name__))
+    test, c = config["test"], config.data
+    fs = test["fs_hz"]
+    frame = _structure(c["structure"])
+    motion, ground = _motion(c["motion"], test)
+    duration = test.get("duration_s")
+    if duration is not None and duration > motion.duration + 1e-9:
+        raise ParameterError("test.duration_s", f"at most the record's {motion.duration:g} s", duration)
+    table = _table(c["table"], fs)
+    # an ideal table needs no controller: its [controller] is validated, recorded and unused
+    controller = None if c["table"]["kind"] == "ideal" else _controller(c["controller"], table, fs)
+    if test["kind"] == "stt":
+        from stst.reference import structure_with_tld
+
+        tld = _unit(c["specimen"])
+        whole = structure_with_tld(frame, tld, c["specimen"]["units_on_table"])
+        _payload(c["table"], whole.total_mass, "structure", "a whole structure (frame and tanks)")
+        return ConfiguredTest(config, frame, whole, tld, table, controller, motion, ground, duration)
+    from stst.hybrid import HybridTest
+
+    specimen = _specimen(c["specimen"], test["seed"])
+    _payload(c["table"], specimen.mass, "specimen", "a specimen")
+    with _at("test", {"dt": "test.dt_s", "profile": "test.profile", "lead_s": "test.lead_s"}):
+        hybrid = HybridTest(
+            frame,
+            specimen,
+            table,
+            controller,
+            dt=test["dt_s"],
+            profile=test["profile"],
+            latency_samples=test["latency_samples"],
+            lead_s=test["lead_s"],
+            allow_unstable=True,  # the loop was checked above, under its dotted key
+        )
+    return ConfiguredTest(config, frame, frame, specimen, table, controller, motion, ground, duration, hybrid)
+
+
+def run_config(config: TestConfig, progress: Callable[[int, int], None] | None = None):
+    """Build and run a configured test.
+
+    Parameters
+    ----------
+    config : TestConfig
+    progress : callable, optional
+        Called as ``progress(done, total)`` while the test runs.
+
+    Returns
+    -------
+    Result
+        The signals of :meth:`HybridTest.run <stst.hybrid.HybridTest.run>`
+        (stst) or :func:`~stst.reference.shaking_table_test` (stt). Its
+        ``config`` is the full normalised configuration plus ``stst_version``,
+        ``source`` (the TOML file, if any) and ``run`` (what the engine
+        recorded); its ``summary`` holds the peak interface (roof) response and
+        the table's tracking of its reference (target for stst, command for
+        stt): amplitude deviation, correlation and normalised RMS error [%] of
+        displacement and acceleration.
+
+    Examples
+    --------
+    >>> from stst.config import config_from_dict
+    >>> cfg = config_from_dict({"test": {"dt_s": 1 / 256, "duration_s": 0.5},
+    ...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+    ...     "table": {"kind": "ideal"}, "motion": {"synthetic": True}})
+    >>> round(run_config(cfg).summary["tracking_d_correlation_pct"], 6)
+    100.0
+    """
+    return build(config).run(progress)

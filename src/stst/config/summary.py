@@ -1,0 +1,46 @@
+"""The summary of a run: peak interface response and the table's tracking of its reference."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stst.errors import ParameterError
+
+if TYPE_CHECKING:
+    from stst.config.build import ConfiguredTest
+
+
+def _summary(test: ConfiguredTest, result) -> dict[str, Any]:
+    from stst.metrics import amplitude_deviation, correlation, normalised_rms_error
+
+    label = test.frame.labels[test.frame.interface_dof].replace(" ", "_")
+    hybrid = test.hybrid is not None
+    slow = result["slow"] if hybrid else result["fast"]
+    fast = result["fast"]
+    ref = "target" if hybrid else "command"
+    summary: dict[str, Any] = {
+        "kind": test.config["test"]["kind"],
+        "duration_s": result.config["run"]["duration_s"],
+        "interface": label,
+        "peak_interface_d_m": float(np.max(np.abs(slow[f"d_{label}"]))),
+        "peak_interface_abs_a_m_s2": float(np.max(np.abs(slow[f"abs_a_{label}"]))),
+        "peak_table_a_m_s2": float(np.max(np.abs(fast["table_a"]))),
+        "motion_pga_m_s2": test.motion.pga,
+        **result.summary,  # status, abort, peak_table_displacement_m from the loop
+    }
+    ok = result.summary["status"] == "ok"
+    for short, channel in (("d", "d"), ("a", "a")):
+        r, y = fast[f"{ref}_{channel}"], fast[f"table_{channel}"]
+        try:
+            if not ok:  # an aborted or diverged test has no tracking to quote
+                raise ParameterError("status", "ok", result.summary["status"])
+            summary[f"tracking_{short}_amplitude_deviation_pct"] = amplitude_deviation(r, y)
+            summary[f"tracking_{short}_correlation_pct"] = correlation(r, y)
+            summary[f"tracking_{short}_nrmse_pct"] = normalised_rms_error(r, y)
+        except ParameterError:  # not ok, or a reference that is identically zero: no tracking to measure
+            summary[f"tracking_{short}_amplitude_deviation_pct"] = None
+            summary[f"tracking_{short}_correlation_pct"] = None
+            summary[f"tracking_{short}_nrmse_pct"] = None
+    return summary

@@ -1,0 +1,469 @@
+"""The STST loop (paper §3.3, steps 2–8) and the STT compiled with numba, on the arrays of :mod:`stst.kernels.plan`.
+
+Importing this module imports numba and compiles on first call (cached on
+disk). The arithmetic is that of the blocks' Python methods, operation for
+operation where it matters, so that the signals agree with
+:meth:`stst.hybrid.HybridTest.run` to round-off; the loop can be run in chunks
+of integration steps (the state lives in the arrays between calls), which gives
+the same signals as one call.
+
+State vector ``st`` (floats), see the ``S_*`` indices: the CDM's a^I_{i−1}, the
+last measurement (measured and true d, v, a), the PID's integral, derivative and
+previous error, the positions of the ring buffers, the specimen's previous
+table acceleration and its first-sample flag, the first wall-wave excess.
+
+Examples
+--------
+>>> from stst.kernels.loop import STATUS_OK, STATUS_TRIP, STATUS_DIVERGED
+>>> STATUS_OK, STATUS_TRIP, STATUS_DIVERGED
+(0, 1, 2)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stst.kernels import require_numba
+
+numba = require_numba()
+njit = numba.njit(cache=True, fastmath=False, nogil=True)
+inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
+
+__all__ = [
+    "STATUS_OK",
+    "STATUS_TRIP",
+    "STATUS_DIVERGED",
+    "STATE_SIZE",
+    "run_steps",
+    "run_ramp",
+    "run_stt",
+    "run_stt_ramp",
+]
+
+STATUS_OK, STATUS_TRIP, STATUS_DIVERGED = 0, 1, 2
+
+# indices into the state vector
+S_HAS_A_PREV, S_A_PREV = 0, 1
+S_MEAS = 2  # 6 values: measured d, v, a, true d, v, a
+S_PID_I, S_PID_D, S_PID_E = 8, 9, 10
+S_LINE_POS, S_PEND_POS = 11, 12
+S_SPEC_FIRST, S_SPEC_A_PREV = 13, 14
+S_WARN, S_WARN_VALUE = 15, 16
+S_WORK = 17  # scratch for the table's product (up to 8 states)
+STATE_SIZE = 25
+
+# profile kinds, in the order of stst.profiles.PROFILES
+P_QUADRATIC, P_CUBIC, P_LINEAR, P_HOLD = 0, 1, 2, 3
+
+
+@inline
+def _matvec_into(at, x, out):
+    """out = aᵀᵀ x from the transpose ``at`` (C-contiguous), each row summed in order (stst.arith.matvec)."""
+    n, m = at.shape
+    for r in range(m):
+        out[r] = at[0, r] * x[0]
+    for c in range(1, n):
+        xc = x[c]
+        for r in range(m):
+            out[r] += at[c, r] * xc
+
+
+@inline
+def _dot(row, x):
+    """row · x summed in order from the first term (stst.arith.dot)."""
+    if row.size == 0:
+        return 0.0
+    acc = row[0] * x[0]
+    for c in range(1, row.size):
+        acc += row[c] * x[c]
+    return acc
+
+
+@inline
+def _quantise(value, resolution):
+    if resolution == 0.0:
+        return value
+    return round(value / resolution) * resolution
+
+
+@inline
+def _profile(kind, d, v, a, d_next, a_prev, has_prev, dt, tau, out):
+    if kind == P_QUADRATIC:
+        out[0] = d + v * tau + 0.5 * a * tau**2
+        out[1] = v + a * tau
+        out[2] = a
+    elif kind == P_CUBIC:
+        jerk = (a - a_prev) / dt if has_prev else 0.0
+        v0 = v - jerk * dt**2 / 6
+        out[0] = d + v0 * tau + 0.5 * a * tau**2 + jerk * tau**3 / 6
+        out[1] = v0 + a * tau + 0.5 * jerk * tau**2
+        out[2] = a + jerk * tau
+    elif kind == P_LINEAR:
+        slope = (d_next - d) / dt
+        out[0] = d + slope * tau
+        out[1] = slope
+        out[2] = 0.0
+    else:
+        out[0] = d_next
+        out[1] = 0.0
+        out[2] = 0.0
+
+
+@inline
+def _controller(kind, cp, st, r0, r1, r2, y0, y1, y2):
+    """PID (kind 0: cp = kp, ki_dt, filt_a, filt_b, limit, kvff) or TVC (kind 1: cp = row[6], limit)."""
+    if kind == 0:
+        e = (r0 - y0) * 1000.0
+        feedforward = cp[5] * (r1 * 1000.0) if cp[5] != 0.0 else 0.0
+        derivative = cp[2] * st[S_PID_D] + cp[3] * (e - st[S_PID_E])
+        candidate = st[S_PID_I] + cp[1] * e
+        u = cp[0] * e + candidate + derivative + feedforward
+        limit = cp[4]
+        if abs(u) > limit:
+            if u * e > 0.0:
+                candidate = st[S_PID_I]
+                u = cp[0] * e + candidate + derivative + feedforward
+            u = max(-limit, min(limit, u))
+        st[S_PID_I] = candidate
+        st[S_PID_D] = derivative
+        st[S_PID_E] = e
+        return u
+    u = (
+        cp[0] * (r0 * 1000.0)
+        + cp[1] * (r1 * 1000.0)
+        + cp[2] * (r2 * 1000.0)
+        + cp[3] * (y0 * 1000.0)
+        + cp[4] * (y1 * 1000.0)
+        + cp[5] * (y2 * 1000.0)
+    )
+    limit = cp[6]
+    return max(-limit, min(limit, u))
+
+
+@inline
+def _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st):
+    """The servo table of stst.table.ShakingTable: saturation, quantisation, delay, flow limit, end stop.
+
+    tp = command_limit, command_resolution, delay_samples, flow_limit (V), stroke (mm),
+    d/v/a sensor resolutions (m, m/s, m/s²).
+    """
+    if abs(u) > tp[0]:
+        u = math.copysign(tp[0], u)
+    u = _quantise(u, tp[1])
+    n_delay = int(tp[2])
+    if n_delay > 0:
+        pos = int(st[S_LINE_POS])
+        held = line[pos]
+        line[pos] = u
+        st[S_LINE_POS] = (pos + 1) % n_delay
+        u = held
+    if abs(u) > tp[3]:
+        u = math.copysign(tp[3], u)
+    work = st[S_WORK : S_WORK + x.size]
+    _matvec_into(ad, x, work)
+    for r in range(x.size):
+        x[r] = work[r] + (bd[r, 0] * u + bd[r, 1] * load)
+    limit = tp[4]
+    if abs(x[0]) > limit:
+        sign_x = x[0]
+        x[0] = math.copysign(limit, sign_x)
+        if x[1] * sign_x > 0.0:
+            x[1] = 0.0
+        x[2] = x[0]
+    acc = _dot(crow_a, x)
+    true_d = x[0] / 1000.0
+    true_v = x[1] / 1000.0
+    true_a = (acc + d_load * load) / 1000.0
+    st[S_MEAS + 3] = true_d
+    st[S_MEAS + 4] = true_v
+    st[S_MEAS + 5] = true_a
+    st[S_MEAS] = _quantise(true_d, tp[5])
+    st[S_MEAS + 1] = _quantise(true_v, tp[6])
+    st[S_MEAS + 2] = _quantise(true_a, tp[7])
+
+
+@inline
+def _ideal_follow(d, v, a, differenced, fs, st):
+    if differenced:
+        v = (d - st[S_MEAS]) * fs
+        a = (v - st[S_MEAS + 1]) * fs
+    for q in range(2):
+        st[S_MEAS + 3 * q] = d
+        st[S_MEAS + 3 * q + 1] = v
+        st[S_MEAS + 3 * q + 2] = a
+
+
+@inline
+def _specimen(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st, out):
+    """Unit (exact FOH state, F = srow·x + dd d + dv v + da a) × n, measurement table, × factor.
+
+    sp = dd, dv, da, n, has_fmt, plate_and_shells, sensor_scale, subtracted, bias,
+    shell_true, factor, wave_limit. Writes (fed back, true, table load) into out.
+    """
+    n_state = sx.size
+    if st[S_SPEC_FIRST] == 0.0 and n_state > 0:  # stst.arith.foh_update
+        a_prev = st[S_SPEC_A_PREV]
+        _matvec_into(phi, sx, swork)
+        for r in range(n_state):
+            sx[r] = (swork[r] + g0[r] * a_prev) + g1[r] * a
+    st[S_SPEC_FIRST] = 0.0
+    st[S_SPEC_A_PREV] = a
+    acc = _dot(srow, sx)
+    if sp[0] == 0.0 and sp[1] == 0.0:
+        unit = sp[2] * a + acc
+    else:
+        unit = sp[2] * a + sp[1] * v + sp[0] * d + acc
+    if st[S_WARN] == 0.0 and wall.size > 0:
+        elevation = 0.0
+        for c in range(wall.size):
+            elevation += wall[c] * sx[c]
+        if abs(-elevation) > sp[11]:
+            st[S_WARN] = 1.0
+            st[S_WARN_VALUE] = abs(-elevation)
+    force = sp[3] * unit
+    if sp[4] != 0.0:
+        total = force + sp[5] * a
+        measured = sp[6] * total
+        output = measured - sp[7] * (a + sp[8])
+        out[0] = sp[10] * output
+        out[1] = force + sp[9] * a
+        out[2] = total
+    else:
+        out[0] = sp[10] * force
+        out[1] = out[0] / sp[10]
+        out[2] = out[1]
+
+
+@inline
+def _measure(m, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, force, spec_out):
+    for q in range(3):
+        measured[m, q] = st[S_MEAS + q]
+        true[m, q] = st[S_MEAS + 3 + q]
+    _specimen(st[S_MEAS + 3], st[S_MEAS + 4], st[S_MEAS + 5], sx, swork, phi, g0, g1, srow, sp, wall, st, spec_out)
+    for q in range(3):
+        force[m, q] = spec_out[q]
+
+
+@inline
+def _check(bounds, st, u):
+    """Index of the first limit exceeded (stroke, velocity, acceleration, valve), or -1."""
+    for q in range(3):
+        if not abs(st[S_MEAS + q]) <= bounds[q]:
+            return q
+    if not abs(u) <= bounds[3]:
+        return 3
+    return -1
+
+
+@njit
+def run_steps(
+    i0, i1, steps, n, dt, fs, ideal, differenced, profile, latency, lead,
+    A_inv, B, D, M, K, Mi, e_vec, k_if,
+    cdm_d, cdm_d_prev,
+    g_a, g_v, g_d, c_a, c_v, c_d, ag_slow,
+    ckind, cp, ad, bd, crow_a, d_load, tp, line, x,
+    sx, swork, phi, g0, g1, srow, sp, wall,
+    watched, bounds, pending, st,
+    target, command, measured, true, valve, force, response, fed_back, result,
+):  # fmt: skip
+    """Integration steps i0 … i1−1 (i1 = steps + 1 records the last knot); see HybridTest.run.
+
+    Writes ``result`` = (status, last recorded sample, trip limit index, trip
+    value, last step index, last command index) and returns the status.
+    """
+    nd = cdm_d.size
+    rd = np.empty(3)
+    ld = np.empty(3)
+    spec_out = np.empty(3)
+    f_vec, rhs, d_next = np.empty(nd), np.empty(nd), np.empty(nd)
+    w_b, w_d = np.empty(nd), np.empty(nd)
+    if i0 == 0:
+        if ideal:
+            target[0, 0] = g_d[0]
+            target[0, 1] = g_v[0]
+            target[0, 2] = g_a[0]
+            for q in range(3):
+                command[0, q] = target[0, q]
+            _ideal_follow(command[0, 0], command[0, 1], command[0, 2], differenced, fs, st)
+        _measure(0, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, force, spec_out)
+    for i in range(i0, i1):
+        fe = force[i * n, 0]
+        fed_back[i] = fe
+        ag = ag_slow[i]
+        for r in range(nd):
+            f_vec[r] = -Mi[r] * ag - e_vec[r] * fe
+        if i == 0:  # start-up from rest (stst.integrators.cdm_start with v_0 = 0)
+            a0 = np.linalg.solve(M, f_vec - K @ cdm_d)
+            cdm_d_prev[:] = cdm_d + 0.5 * dt**2 * a0
+        # d_{i+1} = A⁻¹ (F_i − B d_i − D d_{i−1}), as stst.integrators.cdm_step
+        _matvec_into(B, cdm_d, w_b)
+        _matvec_into(D, cdm_d_prev, w_d)
+        for r in range(nd):
+            rhs[r] = (f_vec[r] - w_b[r]) - w_d[r]
+        _matvec_into(A_inv, rhs, d_next)
+        for r in range(nd):
+            response[0, i, r] = cdm_d[r]
+            response[1, i, r] = (d_next[r] - cdm_d_prev[r]) / (2 * dt)
+            response[2, i, r] = (d_next[r] - 2 * cdm_d[r] + cdm_d_prev[r]) / dt**2
+        t_d, t_v, t_a, t_next = cdm_d[k_if], response[1, i, k_if], response[2, i, k_if], d_next[k_if]
+        has_prev = st[S_HAS_A_PREV] != 0.0
+        a_prev = st[S_A_PREV]
+        st[S_HAS_A_PREV] = 1.0
+        st[S_A_PREV] = t_a
+        cdm_d_prev[:] = cdm_d
+        cdm_d[:] = d_next
+        result[4] = i
+        if i == steps:
+            break
+        for k in range(n):
+            tau = (k + 1) / fs if ideal else k / fs
+            j = i * n + k + (1 if ideal else 0)
+            _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, tau, rd)
+            if lead != 0.0:
+                _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, tau + lead, ld)
+            else:
+                ld[:] = rd
+            target[j, 0] = rd[0] + g_d[j]
+            target[j, 1] = rd[1] + g_v[j]
+            target[j, 2] = rd[2] + g_a[j]
+            c0, c1, c2 = ld[0] + c_d[j], ld[1] + c_v[j], ld[2] + c_a[j]
+            if latency > 0:
+                pos = int(st[S_PEND_POS])
+                h0, h1, h2 = pending[pos, 0], pending[pos, 1], pending[pos, 2]
+                pending[pos, 0], pending[pos, 1], pending[pos, 2] = c0, c1, c2
+                st[S_PEND_POS] = (pos + 1) % latency
+                c0, c1, c2 = h0, h1, h2
+            command[j, 0], command[j, 1], command[j, 2] = c0, c1, c2
+            if ideal:
+                _ideal_follow(c0, c1, c2, differenced, fs, st)
+            else:
+                u = _controller(ckind, cp, st, c0, c1, c2, st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
+                valve[j] = u
+                _table_step(u, force[i * n + k, 2], x, ad, bd, crow_a, d_load, tp, line, st)
+            m = i * n + k + 1
+            _measure(m, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, force, spec_out)
+            result[5] = j
+            tripped = _check(bounds, st, valve[j]) if watched else -1
+            if tripped >= 0 or not math.isfinite(st[S_MEAS + 3] + force[m, 0]):
+                result[1] = m
+                if tripped >= 0:
+                    result[0] = STATUS_TRIP
+                    result[2] = tripped
+                    result[3] = st[S_MEAS + tripped] if tripped < 3 else valve[j]
+                else:
+                    result[0] = STATUS_DIVERGED
+                return int(result[0])
+    result[0] = STATUS_OK
+    return STATUS_OK
+
+
+@njit
+def run_ramp(
+    first, last, rd, rv, ra, ideal, differenced, fs,
+    ckind, cp, ad, bd, crow_a, d_load, tp, line, x,
+    sx, swork, phi, g0, g1, srow, sp, wall, st,
+    target, command, measured, true, valve, force,
+):  # fmt: skip
+    """Drive the table along the interlock's ramp (stst.envelope.follow_ramp), recording each sample."""
+    spec_out = np.empty(3)
+    load = force[last, 2]
+    for r in range(rd.size):
+        c0, c1, c2 = rd[r], rv[r], ra[r]
+        if ideal:
+            u = 0.0
+            _ideal_follow(c0, c1, c2, differenced, fs, st)
+        else:
+            u = _controller(ckind, cp, st, c0, c1, c2, st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
+            _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st)
+        command[first + r, 0], command[first + r, 1], command[first + r, 2] = c0, c1, c2
+        target[first + r, 0], target[first + r, 1], target[first + r, 2] = c0, c1, c2
+        valve[first + r] = u
+        _measure(last + r + 1, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, force, spec_out)
+        load = force[last + r + 1, 2]
+
+
+@inline
+def _structure(k, a, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, disp, acc, w_k, w_c):
+    """The STT's whole structure (stst.reference.StructureSpecimen.step) at sample k; returns the base shear."""
+    n_state = sx.size
+    n = n_state // 2
+    if st[S_SPEC_FIRST] == 0.0:
+        a_prev = st[S_SPEC_A_PREV]
+        _matvec_into(phi_t, sx, swork)
+        for r in range(n_state):
+            sx[r] = (swork[r] + g0[r] * a_prev) + g1[r] * a
+    st[S_SPEC_FIRST] = 0.0
+    st[S_SPEC_A_PREV] = a
+    _matvec_into(mk_t, sx[:n], w_k)
+    _matvec_into(mc_t, sx[n:], w_c)
+    shear = 0.0
+    for r in range(n):
+        disp[k, r] = sx[r]
+        total = (-(w_k[r] + w_c[r]) - infl[r] * a) + infl[r] * a
+        acc[k, r] = total
+        shear = row[r] * total if r == 0 else shear + row[r] * total
+    return shear
+
+
+@inline
+def _stt_record(k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c):
+    for q in range(3):
+        measured[k, q] = st[S_MEAS + q]
+        true[k, q] = st[S_MEAS + 3 + q]
+    a = st[S_MEAS + 5]
+    shear[k] = _structure(k, a, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, disp, acc, w_k, w_c)
+
+
+@njit
+def run_stt(
+    k0, k1, total, command,
+    ckind, cp, ad, bd, crow_a, d_load, tp, line, x,
+    sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row,
+    watched, bounds, st,
+    measured, true, valve, shear, disp, acc, result,
+):  # fmt: skip
+    """Samples k0 … k1−1 of the STT (stst.reference.shaking_table_test); ``result`` as in :func:`run_steps`."""
+    n = sx.size // 2
+    w_k, w_c = np.empty(n), np.empty(n)
+    for k in range(k0, k1):
+        _stt_record(k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c)
+        tripped = _check(bounds, st, valve[k - 1]) if (watched and k > 0) else -1
+        if tripped >= 0 or not math.isfinite(st[S_MEAS + 3] + shear[k]):
+            result[1] = k
+            if tripped >= 0:
+                result[0] = STATUS_TRIP
+                result[2] = tripped
+                result[3] = st[S_MEAS + tripped] if tripped < 3 else valve[k - 1]
+            else:
+                result[0] = STATUS_DIVERGED
+            return int(result[0])
+        if k == total - 1:
+            break
+        u = _controller(ckind, cp, st, command[k, 0], command[k, 1], command[k, 2], st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
+        valve[k] = u
+        _table_step(u, shear[k], x, ad, bd, crow_a, d_load, tp, line, st)
+    result[0] = STATUS_OK
+    return STATUS_OK
+
+
+@njit
+def run_stt_ramp(
+    last, rd, rv, ra,
+    ckind, cp, ad, bd, crow_a, d_load, tp, line, x,
+    sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st,
+    command, measured, true, valve, shear, disp, acc,
+):  # fmt: skip
+    """The interlock's ramp after an STT trip (stst.envelope.follow_ramp), recording each sample."""
+    n = sx.size // 2
+    w_k, w_c = np.empty(n), np.empty(n)
+    load = shear[last]
+    for r in range(rd.size):
+        u = _controller(ckind, cp, st, rd[r], rv[r], ra[r], st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
+        _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st)
+        command[last + r, 0], command[last + r, 1], command[last + r, 2] = rd[r], rv[r], ra[r]
+        valve[last + r] = u
+        k = last + r + 1
+        _stt_record(k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c)
+        load = shear[k]

@@ -1,0 +1,284 @@
+"""Each block of a hybrid test as parameter and state arrays, for the compiled loop.
+
+:func:`table_plan`, :func:`controller_plan`, :func:`specimen_plan` and
+:func:`limits_plan` reduce a block object to the arrays that
+:mod:`stst.kernels.loop` steps, or raise :class:`~stst.kernels.NoKernel` saying why the block
+has none (a user's Python callable, seeded noise, a nonlinear tank model); the
+loop then runs in Python. Reading the blocks needs nothing compiled, so this
+module imports without numba.
+
+Examples
+--------
+>>> from stst.specimens import RigidMass, Scaled
+>>> plan = specimen_plan(Scaled(RigidMass(2.0), 6), dt=1 / 2048)
+>>> plan.params[[2, 10]].tolist()          # F = m a, times 6
+[2.0, 6.0]
+>>> from stst.specimens import CallableSpecimen
+>>> specimen_plan(CallableSpecimen(lambda t, d, v, a: a, mass=1.0), dt=0.01)
+Traceback (most recent call last):
+...
+stst.kernels.NoKernel: the specimen CallableSpecimen has no compiled kernel (a Python callable)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stst.kernels import NoKernel
+
+__all__ = [
+    "SpecimenPlan",
+    "TablePlan",
+    "specimen_plan",
+    "table_plan",
+    "controller_plan",
+    "limits_plan",
+]
+
+
+@dataclass(frozen=True)
+class SpecimenPlan:
+    """A specimen as the compiled loop steps it: one linear unit, × n, the measurement table, × factor.
+
+    Attributes
+    ----------
+    phi, g0, g1 : numpy.ndarray
+        The unit's exact first-order-hold step (empty for a stateless unit).
+    row : numpy.ndarray
+        Force of the state: F_unit = row·x + dd d + dv v + da a.
+    wall : numpy.ndarray
+        Wall-elevation row of a linear tank (η = −wall·x), empty otherwise.
+    params : numpy.ndarray
+        dd, dv, da, n, has_measurement_table, plate_and_shells, sensor_scale,
+        subtracted, bias, shell_true, factor, wave_limit.
+    warns : LinearTLD or None
+        The linear tank whose validity warning the loop watches for.
+
+    Examples
+    --------
+    >>> from stst.specimens import LinearTLD, paper_tank
+    >>> plan = specimen_plan(LinearTLD(paper_tank(), n_modes=3), dt=1 / 2048)
+    >>> plan.phi.shape, plan.wall.size
+    ((6, 6), 3)
+    """
+
+    phi: np.ndarray
+    g0: np.ndarray
+    g1: np.ndarray
+    row: np.ndarray
+    wall: np.ndarray
+    params: np.ndarray
+    warns: object = None
+
+
+def _unit_plan(unit, dt: float):
+    from stst.reference import StructureSpecimen
+    from stst.specimens import CallableSpecimen, LinearOscillator, LinearTLD, RigidMass
+    from stst.specimens.base import foh_matrices
+
+    name = type(unit).__name__
+    empty = np.zeros(0)
+    if isinstance(unit, RigidMass):
+        return (np.zeros((0, 0)), empty, empty, empty, empty, (0.0, 0.0, unit.mass), None)
+    if isinstance(unit, LinearTLD):
+        if unit.amplitude_damping > 0.0:
+            raise NoKernel(f"the specimen {name} has no compiled kernel (amplitude-dependent damping)")
+        phi, g0, g1 = foh_matrices(unit._A, unit._B, dt)
+        limit = unit.max_wave_ratio * unit.tank.depth
+        return (phi, g0[:, 0], g1[:, 0], -unit._force_row, unit._wall, (0.0, 0.0, unit._rigid_mass), (limit, unit))
+    if isinstance(unit, LinearOscillator):
+        if unit.attachment == "ground":
+            return (np.zeros((0, 0)), empty, empty, empty, empty, (unit.stiffness, unit.damping, unit.mass), None)
+        A = np.array([[0.0, 1.0], [-unit.stiffness / unit.mass, -unit.damping / unit.mass]])
+        phi, g0, g1 = foh_matrices(A, [[0.0], [-1.0]], dt)
+        row = np.array([-unit.stiffness, -unit.damping])
+        return (phi, g0[:, 0], g1[:, 0], row, empty, (0.0, 0.0, 0.0), None)
+    if isinstance(unit, StructureSpecimen):
+        s = unit.structure
+        phi, g0, g1 = foh_matrices(unit._A, unit._B, dt)
+        n = s.n_dof
+        # F = ιᵀM (ẍ + ι a) with ẍ = −M⁻¹K x − M⁻¹C ẋ − ι a: F = −ιᵀK x − ιᵀC ẋ
+        row = np.concatenate([-(unit._row @ unit._Minv_K), -(unit._row @ unit._Minv_C)])
+        return (phi, g0[:, 0], g1[:, 0], row[: 2 * n], empty, (0.0, 0.0, 0.0), None)
+    why = "a Python callable" if isinstance(unit, CallableSpecimen) else "not a linear model"
+    raise NoKernel(f"the specimen {name} has no compiled kernel ({why})")
+
+
+def specimen_plan(specimen, dt: float) -> SpecimenPlan:
+    """The arrays of ``specimen`` for the compiled loop at sample period ``dt``.
+
+    Parameters
+    ----------
+    specimen : Specimen
+        ``Scaled``\\* → ``ForceMeasurementTable``? → ``Replicated``\\* → a linear unit
+        (``RigidMass``, ``LinearTLD`` without amplitude damping, ``LinearOscillator``,
+        the STT's ``StructureSpecimen``).
+    dt : float
+        Controller sample period [s].
+
+    Returns
+    -------
+    SpecimenPlan
+
+    Raises
+    ------
+    NoKernel
+        For any other specimen or composition, or a noisy measurement table.
+
+    Examples
+    --------
+    >>> from stst.experiments.earthquake import paper_specimen
+    >>> plan = specimen_plan(paper_specimen(), dt=1 / 2048)
+    >>> plan.phi.shape, plan.params[[3, 4, 10]].tolist()     # 4 tanks, measurement table, × 6
+    ((20, 20), [4.0, 1.0, 6.0])
+    """
+    from stst.specimens import ForceMeasurementTable, Replicated, Scaled
+
+    factor = 1.0
+    s = specimen
+    while isinstance(s, Scaled):
+        factor *= s.factor
+        s = s.specimen
+    fmt = None
+    if isinstance(s, ForceMeasurementTable):
+        if s.accel_noise_std > 0.0 or s.force_noise_std > 0.0:
+            raise NoKernel("the force measurement table has no compiled kernel with seeded sensor noise")
+        fmt, s = s, s.specimen
+    n = 1
+    while isinstance(s, Replicated):
+        n *= s.n
+        s = s.specimen
+    phi, g0, g1, row, wall, (dd, dv, da), warn = _unit_plan(s, dt)
+    wave_limit, warning = (math.inf, None) if warn is None else warn
+    if fmt is None:
+        table = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    else:
+        subtracted = fmt.m_top_estimate + (fmt.shell_mass if fmt.subtract_shells else 0.0)
+        shell_true = 0.0 if fmt.subtract_shells else fmt.shell_mass
+        table = (1.0, fmt.m_top + fmt.shell_mass, fmt.sensor_scale, subtracted, fmt.accel_bias, shell_true)
+    params = np.array([dd, dv, da, float(n), *table, factor, wave_limit])
+    return SpecimenPlan(
+        np.ascontiguousarray(phi, dtype=float),
+        np.ascontiguousarray(g0, dtype=float),
+        np.ascontiguousarray(g1, dtype=float),
+        np.ascontiguousarray(row, dtype=float),
+        np.ascontiguousarray(wall, dtype=float),
+        params,
+        warning,
+    )
+
+
+@dataclass(frozen=True)
+class TablePlan:
+    """A servo table as the compiled loop steps it (see :class:`stst.table.ShakingTable`).
+
+    Attributes
+    ----------
+    ad, bd : numpy.ndarray
+        Its exact zero-order-hold step in laboratory units, inputs (u, F_r).
+    acceleration_row : numpy.ndarray
+        ẍ = row·x + load_gain·F_r [mm/s²].
+    load_gain : float
+    params : numpy.ndarray
+        command limit [V], command resolution [V], delay [samples], flow limit
+        [V], end stop [mm], displacement / velocity / acceleration resolutions (SI);
+        ``inf`` for a limit that is not there.
+
+    Examples
+    --------
+    >>> from stst.table import paper_table
+    >>> int(table_plan(paper_table(delay_samples=2)).params[2])
+    2
+    """
+
+    ad: np.ndarray
+    bd: np.ndarray
+    acceleration_row: np.ndarray
+    load_gain: float
+    params: np.ndarray
+
+
+def _or_inf(value: float | None) -> float:
+    return math.inf if value is None else float(value)
+
+
+def table_plan(table) -> TablePlan:
+    """The arrays of a :class:`~stst.table.ShakingTable` for the compiled loop.
+
+    Raises
+    ------
+    NoKernel
+        If a sensor has noise (its seeded draws are made in Python).
+
+    Examples
+    --------
+    >>> from stst.table import paper_table
+    >>> plan = table_plan(paper_table())
+    >>> plan.ad.shape, float(plan.params[0])
+    ((3, 3), inf)
+    """
+    from stst.units import m_to_mm
+
+    sensors = (table.sensors.displacement, table.sensors.velocity, table.sensors.acceleration)
+    if any(s.noise_std > 0.0 for s in sensors):
+        raise NoKernel("the table's sensors have no compiled kernel with seeded noise")
+    stroke = math.inf if table.stroke_limit_m is None else m_to_mm(table.stroke_limit_m)
+    params = np.array(
+        [
+            _or_inf(table.command_limit_v),
+            table.command_resolution_v,
+            float(table.delay_samples),
+            _or_inf(table._flow_limit_v),
+            stroke,
+            *(s.resolution for s in sensors),
+        ]
+    )
+    return TablePlan(
+        np.ascontiguousarray(table._ad),
+        np.ascontiguousarray(table._bd),
+        np.ascontiguousarray(table._c[2]),
+        float(table._d[2, 1]),
+        params,
+    )
+
+
+def controller_plan(controller) -> tuple[int, np.ndarray]:
+    """``(kind, params)`` of a PID (kind 0) or TVC (kind 1) controller for the compiled loop.
+
+    Examples
+    --------
+    >>> from stst.control import TABLE1_GAINS, TVCController
+    >>> kind, params = controller_plan(TVCController(TABLE1_GAINS, 2048.0))
+    >>> kind, params.size
+    (1, 7)
+    """
+    from stst.control import PIDController, TVCController
+
+    if isinstance(controller, PIDController):
+        params = [controller.gains.kp, controller._ki_dt, controller._filt_a, controller._filt_b]
+        return 0, np.array([*params, controller._limit, controller.gains.kvff])
+    if isinstance(controller, TVCController):
+        return 1, np.array([*controller._row, controller._limit])
+    raise NoKernel(f"the controller {type(controller).__name__} has no compiled kernel")
+
+
+def limits_plan(limits) -> tuple[bool, np.ndarray]:
+    """``(watched, bounds)`` of an envelope: stroke, velocity, acceleration, valve (``inf`` if not watched).
+
+    Examples
+    --------
+    >>> from stst.envelope import TableLimits
+    >>> limits_plan(TableLimits(stroke_m=0.25))
+    (True, array([0.25,  inf,  inf,  inf]))
+    >>> limits_plan(None)[0]
+    False
+    """
+    if limits is None:
+        return False, np.full(4, math.inf)
+    bounds = np.array(
+        [_or_inf(v) for v in (limits.stroke_m, limits.velocity_m_s, limits.acceleration_m_s2, limits.valve_v)]
+    )
+    return bool(limits.watched), bounds

@@ -1,0 +1,188 @@
+"""Run a :class:`~stst.hybrid.HybridTest` on the compiled loop of :mod:`stst.kernels.loop`.
+
+:func:`check_compilable` says whether every block of a test has a kernel (else
+:class:`~stst.kernels.NoKernel` or
+:class:`~stst.kernels.FastPathUnavailable` says why); :func:`run_compiled` runs
+it one second of integration steps per compiled call (so that progress can be
+reported), then the interlock's ramp to rest if it tripped, and hands back the
+same arrays as the Python loop.
+
+Examples
+--------
+>>> from stst.hybrid import HybridTest
+>>> from stst.ideal_table import IdealTable
+>>> from stst.specimens import CallableSpecimen
+>>> from stst.structure import paper_frame
+>>> test = HybridTest(paper_frame(), CallableSpecimen(lambda t, d, v, a: a, mass=1.0), IdealTable(2048.0),
+...                   dt=1 / 256, engine="python")
+>>> check_compilable(test)
+Traceback (most recent call last):
+...
+stst.kernels.NoKernel: the specimen CallableSpecimen has no compiled kernel (a Python callable)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse
+
+from stst.envelope import LIMIT_NAMES, LIMIT_UNITS, Trip, padded_rows, ramp_to_rest
+from stst.kernels import NoKernel, require_numba
+from stst.kernels.plan import controller_plan, limits_plan, specimen_plan, table_plan
+from stst.profiles import PROFILES
+
+__all__ = ["check_compilable", "run_compiled"]
+
+
+def _plans(test):
+    require_numba()
+    s = test.structure
+    if any(scipy.sparse.issparse(x) for x in (s.M, s.C, s.K)):
+        raise NoKernel("a sparse numerical substructure has no compiled hybrid loop yet")
+    specimen = specimen_plan(test.specimen, 1.0 / test.fs)
+    if test.ideal:
+        return specimen, None, None
+    return specimen, table_plan(test.table), controller_plan(test.controller)
+
+
+def check_compilable(test) -> None:
+    """Raise :class:`~stst.kernels.NoKernel` (or ``FastPathUnavailable``) unless the compiled loop can run ``test``.
+
+    Parameters
+    ----------
+    test : HybridTest
+
+    Examples
+    --------
+    >>> from stst.hybrid import HybridTest
+    >>> from stst.ideal_table import IdealTable
+    >>> from stst.specimens import RigidMass
+    >>> from stst.structure import paper_frame
+    >>> check_compilable(HybridTest(paper_frame(), RigidMass(5.0), IdealTable(2048.0), dt=1 / 256))
+    """
+    _plans(test)
+
+
+def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None):
+    """Run ``test`` on the compiled loop; the arguments and results are those of ``HybridTest._run_python``.
+
+    Parameters
+    ----------
+    test : HybridTest
+    steps : int
+        Integration steps.
+    signals : tuple of numpy.ndarray
+        target, command, measured, true, valve, force, response, fed_back (zeros).
+    grounds : tuple of numpy.ndarray
+        g_a, g_v, g_d (at the samples), c_a, c_v, c_d (led), ag_slow.
+    progress : callable, optional
+        ``progress(done, total)`` after each second of integration steps.
+
+    Returns
+    -------
+    signals, status, trip, last, i
+        The filled (and, after a ramp, extended) arrays; ``'ok'``, ``'aborted'``
+        or ``'diverged'``; the Trip or None; the last recorded sample; the last
+        integration step.
+
+    Examples
+    --------
+    Called by :meth:`HybridTest.run <stst.hybrid.HybridTest.run>` (``engine='auto'``):
+
+    >>> from stst.hybrid import HybridTest
+    >>> from stst.ideal_table import IdealTable
+    >>> from stst.motions import integrate, synthetic_motion
+    >>> from stst.specimens import RigidMass
+    >>> from stst.structure import paper_frame
+    >>> test = HybridTest(paper_frame(), RigidMass(5.0), IdealTable(2048.0), dt=1 / 256, engine="compiled")
+    >>> test.run(integrate(synthetic_motion(seed=0, duration=1.0))).summary["status"]
+    'ok'
+    """
+    from stst.kernels import loop
+
+    spec, tplan, ctrl = _plans(test)
+    target, command, measured, true, valve, force, response, fed_back = signals
+    g_a, g_v, g_d, c_a, c_v, c_d, ag_slow = grounds
+    n, dt, fs = test.n, test.dt, test.fs
+    structure, cdm = test.structure, test.integrator
+    nd = structure.n_dof
+    if tplan is None:
+        ad, bd, row_a, load_gain = np.zeros((1, 1)), np.zeros((1, 2)), np.zeros(1), 0.0
+        tparams = np.array([math.inf, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0])
+        ckind, cparams = 1, np.zeros(7)
+    else:
+        ad, bd, row_a, load_gain, tparams = tplan.ad, tplan.bd, tplan.acceleration_row, tplan.load_gain, tplan.params
+        ckind, cparams = ctrl
+    differenced = test.ideal and test.table.derivatives == "differenced"
+    limits = getattr(test.table, "limits", None)
+    watched, bounds = limits_plan(limits)
+    st = np.zeros(loop.STATE_SIZE)
+    st[loop.S_SPEC_FIRST] = 1.0
+    state = (
+        np.zeros(nd),  # d_i
+        np.zeros(nd),  # d_{i-1}
+        np.zeros(max(1, int(tparams[2]))),  # the table's delay line
+        np.zeros(ad.shape[0]),  # the table's state
+        np.zeros(spec.phi.shape[0]),  # the specimen's state
+        np.zeros((max(1, test.latency_samples), 3)),  # commands held by the latency
+    )
+    cdm_d, cdm_d_prev, line, x, sx, pending = state
+    swork = np.zeros_like(sx)
+    # the kernels take the transposes, so that the products run down contiguous columns
+    A_inv, B, D = (np.ascontiguousarray(m.T) for m in (cdm._A_inv, cdm._B, cdm._D))
+    ad_t, phi_t = np.ascontiguousarray(ad.T), np.ascontiguousarray(spec.phi.T)
+    M, K = np.asarray(structure.M, dtype=float), np.asarray(structure.K, dtype=float)
+    result = np.zeros(6)
+    chunk = max(1, round(1.0 / dt))
+    i0 = 0
+    status = loop.STATUS_OK
+    while i0 <= steps and status == loop.STATUS_OK:
+        i1 = min(steps + 1, i0 + chunk)
+        status = loop.run_steps(
+            i0, i1, steps, n, dt, fs, test.ideal, differenced, PROFILES.index(test.profile),
+            test.latency_samples, test.lead_s,
+            A_inv, B, D, M, K, cdm._Mi, cdm._e, structure.interface_dof,
+            cdm_d, cdm_d_prev,
+            g_a, g_v, g_d, c_a, c_v, c_d, ag_slow,
+            ckind, cparams, ad_t, bd, row_a, load_gain, tparams, line, x,
+            sx, swork, phi_t, spec.g0, spec.g1, spec.row, spec.params, spec.wall,
+            watched, bounds, pending, st,
+            target, command, measured, true, valve, force, response, fed_back, result,
+        )  # fmt: skip
+        if progress is not None and status == loop.STATUS_OK and i0 < steps:
+            progress(min(i1, steps), steps)
+        i0 = i1
+    i = int(result[4])
+    trip = None
+    if status == loop.STATUS_OK:
+        last = target.shape[0] - 1
+        if not test.ideal:
+            target[-1] = target[-2]
+            command[-1] = command[-2]
+        outcome = "ok"
+    else:
+        last = int(result[1])
+        outcome = "diverged" if status == loop.STATUS_DIVERGED else "aborted"
+    if status == loop.STATUS_TRIP:
+        name = LIMIT_NAMES[int(result[2])]
+        trip = Trip(name, float(result[3]), float(bounds[int(result[2])]), LIMIT_UNITS[name]).at(last / fs)
+        j = int(result[5])
+        ramp = ramp_to_rest(command[j, 0], command[j, 1], limits, fs)
+        size = last + ramp[0].size + 1
+        target, command, measured, true, valve, force = (
+            padded_rows(a, size) for a in (target, command, measured, true, valve, force)
+        )
+        first = last + 1 if test.ideal else last
+        loop.run_ramp(
+            first, last, *ramp, test.ideal, differenced, fs,
+            ckind, cparams, ad_t, bd, row_a, load_gain, tparams, line, x,
+            sx, swork, phi_t, spec.g0, spec.g1, spec.row, spec.params, spec.wall, st,
+            target, command, measured, true, valve, force,
+        )  # fmt: skip
+        last = size - 1
+    if st[loop.S_WARN] != 0.0 and spec.warns is not None:
+        spec.warns.warn_validity(float(st[loop.S_WARN_VALUE]), stacklevel=4)
+    return (target, command, measured, true, valve, force, response, fed_back), outcome, trip, last, i
+

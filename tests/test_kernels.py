@@ -1,0 +1,181 @@
+"""The compiled loop against the Python reference loop of HybridTest.
+
+Reference: ``HybridTest(engine="python")``, the blocks' own methods. The compiled loop forms the
+same products in the same order (stst.arith), so the signals agree to round-off; the tolerance
+1e-12 of each signal's peak is the issue's. Cases cover every table (ideal with commanded or
+differenced derivatives, the servo table with each of its options), controller, profile,
+latency, lead and specimen model with a kernel, and a run the interlock aborts.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from stst.control import PAPER_PID_GAINS, PAPER_PID_VFF_GAINS, TABLE1_GAINS, PIDGains, make_controller
+from stst.envelope import TableLimits
+from stst.errors import ParameterError
+from stst.experiments.earthquake import paper_specimen
+from stst.hybrid import HybridTest
+from stst.ideal_table import IdealTable
+from stst.kernels import FastPathNotice
+from stst.motions import integrate, synthetic_motion
+from stst.specimens import (
+    CallableSpecimen,
+    ForceMeasurementTable,
+    LinearOscillator,
+    LinearTLD,
+    Replicated,
+    RigidMass,
+    Scaled,
+    paper_tank,
+)
+from stst.structure import paper_frame
+from stst.table import Sensor, TableSensors, paper_table
+
+pytest.importorskip("numba", reason="the compiled loop needs numba (pip install 'stst[fast]')")
+pytestmark = pytest.mark.filterwarnings("ignore::stst.specimens.ModelValidityWarning")
+
+FS = 2048.0
+GROUND = integrate(synthetic_motion(seed=4, duration=2.0, pga=1.0))
+
+
+def assert_same(reference, fast, tol=1e-12):
+    ref, got = reference.summary, fast.summary
+    assert ref["status"] == got["status"]
+    assert ref["peak_table_displacement_m"] == pytest.approx(got["peak_table_displacement_m"], rel=tol)
+    if ref["abort"] is not None:
+        assert {k: v for k, v in ref["abort"].items() if k != "value"} == {
+            k: v for k, v in got["abort"].items() if k != "value"
+        }
+        assert ref["abort"]["value"] == pytest.approx(got["abort"]["value"], rel=tol)
+    for group in ("fast", "slow"):
+        ref, got = reference[group], fast[group]
+        assert ref.signals.keys() == got.signals.keys()
+        for name, (values, unit) in ref.signals.items():
+            other, other_unit = got.signals[name]
+            assert unit == other_unit and values.shape == other.shape, name
+            scale = max(float(np.max(np.abs(values))), 1e-300)
+            assert float(np.max(np.abs(values - other))) <= tol * scale, (group, name)
+
+
+def both(structure, specimen, table, controller=None, **options):
+    runs = []
+    for engine in ("python", "compiled"):
+        test = HybridTest(structure, specimen, table, controller, engine=engine, **options)
+        runs.append(test.run(GROUND))
+    return runs
+
+
+def tvc():
+    return make_controller(TABLE1_GAINS, FS)
+
+
+SPECIMENS = {
+    "rigid mass": lambda: RigidMass(30.0),
+    "linear tld": lambda: LinearTLD(paper_tank(), n_modes=4),
+    "paper specimen": paper_specimen,
+    "tmd on the table": lambda: LinearOscillator(20.0, 20.0 * 17.9**2, 30.0),
+    "grounded oscillator": lambda: LinearOscillator(20.0, 2e4, 50.0, attachment="ground"),
+    "measurement table with errors": lambda: Scaled(
+        ForceMeasurementTable(
+            Replicated(RigidMass(5.0), 3), m_top=40.0, shell_mass=6.0, accel_bias=0.01, sensor_scale=1.01,
+            m_top_estimate=38.0, subtract_shells=True,
+        ),
+        2.5,
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(SPECIMENS))
+def test_every_specimen_model_on_the_servo_table(name):
+    assert_same(*both(paper_frame(), SPECIMENS[name](), paper_table(), tvc(), dt=1 / 1024))
+
+
+@pytest.mark.parametrize("profile", ["quadratic", "cubic", "linear", "hold"])
+@pytest.mark.parametrize("derivatives", ["commanded", "differenced"])
+def test_every_profile_on_the_ideal_table(profile, derivatives):
+    if profile in ("linear", "hold") and derivatives == "commanded":
+        pytest.skip("displacement-only targets need differenced derivatives on an ideal table")
+    table = IdealTable(FS, derivatives)
+    assert_same(*both(paper_frame(), paper_specimen(), table, dt=1 / 256, profile=profile))
+
+
+@pytest.mark.parametrize(
+    "gains",
+    [TABLE1_GAINS, PAPER_PID_GAINS, PAPER_PID_VFF_GAINS, PIDGains(kp=0.5, ki=2.0, kd=0.002, derivative_filter_s=0.002)],
+    ids=["tvc", "pid", "pid-vff", "pid-i-d"],
+)
+def test_every_controller_with_latency_and_lead(gains):
+    runs = both(
+        paper_frame(), paper_specimen(), paper_table(), make_controller(gains, FS, command_limit_v=8.0),
+        dt=1 / 512, latency_samples=3, lead_s=0.004, profile="cubic",
+    )
+    assert_same(*runs)
+
+
+def test_every_option_of_the_servo_table():
+    sensors = TableSensors(Sensor(resolution=1e-6), Sensor(resolution=1e-5), Sensor(resolution=1e-3))
+    table = paper_table(
+        valve_time_constant_s=0.002, delay_samples=2, command_limit_v=9.0, command_resolution_v=1e-3,
+        velocity_limit_m_s=0.05, stroke_limit_m=0.004, table_mass_kg=500.0, sensors=sensors, limits=None,
+    )
+    assert_same(*both(paper_frame(), paper_specimen(), table, tvc(), dt=1 / 1024))
+
+
+@pytest.mark.parametrize("kind", ["servo", "ideal"])
+def test_an_aborted_run_and_its_ramp(kind):
+    limits = TableLimits(stroke_m=0.004, velocity_m_s=0.3)
+    if kind == "servo":
+        python, compiled = both(paper_frame(), paper_specimen(), paper_table(limits=limits), tvc(), dt=1 / 1024)
+    else:
+        python, compiled = both(paper_frame(), paper_specimen(), IdealTable(FS, limits=limits), dt=1 / 1024)
+    assert compiled.summary["status"] == "aborted"
+    assert_same(python, compiled)
+
+
+def test_progress_is_reported_per_second_and_ends_at_the_total():
+    seen = []
+    HybridTest(paper_frame(), RigidMass(5.0), IdealTable(FS), dt=1 / 256, engine="compiled").run(
+        GROUND, progress=lambda done, total: seen.append((done, total))
+    )
+    assert seen == [(256, 512), (512, 512)]
+
+
+def test_a_block_without_kernel_falls_back_with_a_notice():
+    specimen = CallableSpecimen(lambda t, d, v, a: 3.0 * a, mass=3.0)
+    with pytest.warns(FastPathNotice, match="the Python loop runs this test: the specimen CallableSpecimen"):
+        fallback = HybridTest(paper_frame(), specimen, IdealTable(FS), dt=1 / 256).run(GROUND)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FastPathNotice)
+        compiled = HybridTest(paper_frame(), RigidMass(3.0), IdealTable(FS), dt=1 / 256).run(GROUND)
+    assert_same(fallback, compiled)  # a callable 3 a is the rigid mass of 3 kg
+    with pytest.raises(ParameterError, match="engine: expected 'auto' or 'python' .the specimen CallableSpecimen"):
+        HybridTest(paper_frame(), specimen, IdealTable(FS), dt=1 / 256, engine="compiled")
+
+
+def assert_same_stt(reference, fast, tol=1e-12):
+    assert reference.summary["status"] == fast.summary["status"]
+    ref, got = reference["fast"], fast["fast"]
+    assert ref.signals.keys() == got.signals.keys()
+    for name, (values, _) in ref.signals.items():
+        other = got.signals[name][0]
+        assert values.shape == other.shape, name
+        scale = max(float(np.max(np.abs(values))), 1e-300)
+        assert float(np.max(np.abs(values - other))) <= tol * scale, name
+
+
+@pytest.mark.parametrize("gains", [TABLE1_GAINS, PAPER_PID_GAINS], ids=["tvc", "pid"])
+@pytest.mark.parametrize("limits", [None, TableLimits(stroke_m=0.001)], ids=["free", "aborted"])
+def test_the_stt_on_the_compiled_loop(gains, limits):
+    from stst.experiments.earthquake import paper_whole_structure
+    from stst.reference import shaking_table_test
+
+    whole = paper_whole_structure(n_modes=3)
+    runs = [
+        shaking_table_test(whole, paper_table(limits=limits, table_mass_kg=3000.0), make_controller(gains, FS),
+                           GROUND, engine=engine)
+        for engine in ("python", "compiled")
+    ]
+    assert runs[1].summary["status"] == ("ok" if limits is None else "aborted")
+    assert_same_stt(*runs)
