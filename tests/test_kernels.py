@@ -79,8 +79,13 @@ SPECIMENS = {
     "grounded oscillator": lambda: LinearOscillator(20.0, 2e4, 50.0, attachment="ground"),
     "measurement table with errors": lambda: Scaled(
         ForceMeasurementTable(
-            Replicated(RigidMass(5.0), 3), m_top=40.0, shell_mass=6.0, accel_bias=0.01, sensor_scale=1.01,
-            m_top_estimate=38.0, subtract_shells=True,
+            Replicated(RigidMass(5.0), 3),
+            m_top=40.0,
+            shell_mass=6.0,
+            accel_bias=0.01,
+            sensor_scale=1.01,
+            m_top_estimate=38.0,
+            subtract_shells=True,
         ),
         2.5,
     ),
@@ -103,13 +108,24 @@ def test_every_profile_on_the_ideal_table(profile, derivatives):
 
 @pytest.mark.parametrize(
     "gains",
-    [TABLE1_GAINS, PAPER_PID_GAINS, PAPER_PID_VFF_GAINS, PIDGains(kp=0.5, ki=2.0, kd=0.002, derivative_filter_s=0.002)],
+    [
+        TABLE1_GAINS,
+        PAPER_PID_GAINS,
+        PAPER_PID_VFF_GAINS,
+        PIDGains(kp=0.5, ki=2.0, kd=0.002, derivative_filter_s=0.002),
+    ],
     ids=["tvc", "pid", "pid-vff", "pid-i-d"],
 )
 def test_every_controller_with_latency_and_lead(gains):
     runs = both(
-        paper_frame(), paper_specimen(), paper_table(), make_controller(gains, FS, command_limit_v=8.0),
-        dt=1 / 512, latency_samples=3, lead_s=0.004, profile="cubic",
+        paper_frame(),
+        paper_specimen(),
+        paper_table(),
+        make_controller(gains, FS, command_limit_v=8.0),
+        dt=1 / 512,
+        latency_samples=3,
+        lead_s=0.004,
+        profile="cubic",
     )
     assert_same(*runs)
 
@@ -117,8 +133,15 @@ def test_every_controller_with_latency_and_lead(gains):
 def test_every_option_of_the_servo_table():
     sensors = TableSensors(Sensor(resolution=1e-6), Sensor(resolution=1e-5), Sensor(resolution=1e-3))
     table = paper_table(
-        valve_time_constant_s=0.002, delay_samples=2, command_limit_v=9.0, command_resolution_v=1e-3,
-        velocity_limit_m_s=0.05, stroke_limit_m=0.004, table_mass_kg=500.0, sensors=sensors, limits=None,
+        valve_time_constant_s=0.002,
+        delay_samples=2,
+        command_limit_v=9.0,
+        command_resolution_v=1e-3,
+        velocity_limit_m_s=0.05,
+        stroke_limit_m=0.004,
+        table_mass_kg=500.0,
+        sensors=sensors,
+        limits=None,
     )
     assert_same(*both(paper_frame(), paper_specimen(), table, tvc(), dt=1 / 1024))
 
@@ -127,7 +150,9 @@ def test_every_option_of_the_servo_table():
 def test_an_aborted_run_and_its_ramp(kind):
     limits = TableLimits(stroke_m=0.004, velocity_m_s=0.3)
     if kind == "servo":
-        python, compiled = both(paper_frame(), paper_specimen(), paper_table(limits=limits), tvc(), dt=1 / 1024)
+        python, compiled = both(
+            paper_frame(), paper_specimen(), paper_table(limits=limits), tvc(), dt=1 / 1024
+        )
     else:
         python, compiled = both(paper_frame(), paper_specimen(), IdealTable(FS, limits=limits), dt=1 / 1024)
     assert compiled.summary["status"] == "aborted"
@@ -150,7 +175,9 @@ def test_a_block_without_kernel_falls_back_with_a_notice():
         warnings.simplefilter("error", FastPathNotice)
         compiled = HybridTest(paper_frame(), RigidMass(3.0), IdealTable(FS), dt=1 / 256).run(GROUND)
     assert_same(fallback, compiled)  # a callable 3 a is the rigid mass of 3 kg
-    with pytest.raises(ParameterError, match="engine: expected 'auto' or 'python' .the specimen CallableSpecimen"):
+    with pytest.raises(
+        ParameterError, match="engine: expected 'auto' or 'python' .the specimen CallableSpecimen"
+    ):
         HybridTest(paper_frame(), specimen, IdealTable(FS), dt=1 / 256, engine="compiled")
 
 
@@ -173,8 +200,13 @@ def test_the_stt_on_the_compiled_loop(gains, limits):
 
     whole = paper_whole_structure(n_modes=3)
     runs = [
-        shaking_table_test(whole, paper_table(limits=limits, table_mass_kg=3000.0), make_controller(gains, FS),
-                           GROUND, engine=engine)
+        shaking_table_test(
+            whole,
+            paper_table(limits=limits, table_mass_kg=3000.0),
+            make_controller(gains, FS),
+            GROUND,
+            engine=engine,
+        )
         for engine in ("python", "compiled")
     ]
     assert runs[1].summary["status"] == ("ok" if limits is None else "aborted")

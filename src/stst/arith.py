@@ -59,7 +59,9 @@ def dot(row: np.ndarray, x: np.ndarray) -> float:
     return float(np.cumsum(row * x)[-1])
 
 
-def foh_update(phi: np.ndarray, g0: np.ndarray, g1: np.ndarray, x: np.ndarray, u_prev: float, u: float) -> np.ndarray:
+def foh_update(
+    phi: np.ndarray, g0: np.ndarray, g1: np.ndarray, x: np.ndarray, u_prev: float, u: float
+) -> np.ndarray:
     """One exact first-order-hold step ``Φ x + G₀ u_{k−1} + G₁ u_k`` (see :func:`stst.specimens.foh_matrices`).
 
     Examples

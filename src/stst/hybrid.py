@@ -211,11 +211,20 @@ class HybridTest:
         steps = int(np.floor(ground.run_length(duration) / self.dt + 1e-9))
         n, dt, fs = self.n, self.dt, self.fs
         total = steps * n + 1
-        g_a, g_v, g_d = ground.at(np.arange(total) / fs)
+        compiled = self._compiled()
+        if compiled:
+            from stst.kernels.runner import ground_at
+        else:
+            ground_at = GroundKinematics.at
+        t_fast = np.arange(total) / fs
+        g_a, g_v, g_d = ground_at(ground, t_fast)
         lead = self.lead_s
-        c_a, c_v, c_d = ground.at(np.arange(total) / fs + lead) if lead else (g_a, g_v, g_d)
+        c_a, c_v, c_d = ground_at(ground, t_fast + lead) if lead else (g_a, g_v, g_d)
         t_slow = np.arange(steps + 1) * dt
-        ag_slow, vg_slow, dg_slow = ground.at(t_slow)
+        if n == 1 and np.array_equal(t_slow, t_fast):  # Δt = 1/fs: the same instants
+            ag_slow, vg_slow, dg_slow = g_a, g_v, g_d
+        else:
+            ag_slow, vg_slow, dg_slow = ground_at(ground, t_slow)
 
         target = np.zeros((total, 3))  # absolute d, v, a the table should have at each sample
         command = np.zeros((total, 3))  # what the controller (or ideal table) was given there
@@ -230,7 +239,7 @@ class HybridTest:
         signals = (target, command, measured, true, valve, force, response, fed_back)
         grounds = (g_a, g_v, g_d, c_a, c_v, c_d, ag_slow)
         limits = getattr(self.table, "limits", None)
-        if self._compiled():
+        if compiled:
             from stst.kernels.runner import run_compiled
 
             signals, status, trip, last, i = run_compiled(self, steps, signals, grounds, progress)

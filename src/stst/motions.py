@@ -256,7 +256,7 @@ class GroundKinematics:
         slope = (a1 - a0) / self.dt
         a = a0 + slope * tau
         v = self.velocity[k] + a0 * tau + slope * tau**2 / 2
-        d = self.displacement[k] + self.velocity[k] * tau + a0 * tau**2 / 2 + slope * tau**3 / 6
+        d = self.displacement[k] + self.velocity[k] * tau + a0 * tau**2 / 2 + slope * (tau * tau * tau) / 6
         v_end = self.velocity[-1]
         d_end = self.displacement[-1] + v_end * (t - (n - 1) * self.dt)
         return np.where(after, 0.0, a), np.where(after, v_end, v), np.where(after, d_end, d)

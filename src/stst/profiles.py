@@ -120,7 +120,7 @@ def profile_at(kind: str, targets: StepTargets, dt: float, tau: object) -> tuple
         jerk = 0.0 if targets.a_prev is None else (targets.a - targets.a_prev) / dt
         v0 = targets.v - jerk * dt**2 / 6
         return (
-            targets.d + v0 * tau + 0.5 * targets.a * tau**2 + jerk * tau**3 / 6,
+            targets.d + v0 * tau + 0.5 * targets.a * tau**2 + jerk * (tau * tau * tau) / 6,
             v0 + targets.a * tau + 0.5 * jerk * tau**2,
             targets.a + jerk * tau,
         )

@@ -167,9 +167,9 @@ class StructureSpecimen(Specimen):
         self._a_prev = a
         n = self.structure.n_dof
         self.displacement, self.velocity = self._x[:n], self._x[n:]
-        self.acceleration = -(matvec(self._Minv_K, self.displacement) + matvec(self._Minv_C, self.velocity)) - (
-            self.structure.influence * a
-        )
+        self.acceleration = -(
+            matvec(self._Minv_K, self.displacement) + matvec(self._Minv_C, self.velocity)
+        ) - (self.structure.influence * a)
         return dot(self._row, self.acceleration + self.structure.influence * a)
 
 

@@ -28,8 +28,10 @@ import numpy as np
 from stst.kernels import require_numba
 
 numba = require_numba()
-njit = numba.njit(cache=True, fastmath=False, nogil=True)
-inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
+# error_model="numpy": a division by zero gives inf or nan as in numpy (never reached with valid
+# parameters) instead of raising, which keeps exception paths, and their reference counting, out of the loop
+njit = numba.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+inline = numba.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", inline="always")
 
 __all__ = [
     "STATUS_OK",
@@ -51,23 +53,35 @@ S_PID_I, S_PID_D, S_PID_E = 8, 9, 10
 S_LINE_POS, S_PEND_POS = 11, 12
 S_SPEC_FIRST, S_SPEC_A_PREV = 13, 14
 S_WARN, S_WARN_VALUE = 15, 16
-S_WORK = 17  # scratch for the table's product (up to 8 states)
-STATE_SIZE = 25
+STATE_SIZE = 17
 
 # profile kinds, in the order of stst.profiles.PROFILES
 P_QUADRATIC, P_CUBIC, P_LINEAR, P_HOLD = 0, 1, 2, 3
 
 
 @inline
-def _matvec_into(at, x, out):
-    """out = aᵀᵀ x from the transpose ``at`` (C-contiguous), each row summed in order (stst.arith.matvec)."""
+def _matvec_into(at, x, out, offset=0):
+    """out = a x[offset:] from the transpose ``at`` (C-contiguous), each row summed in order (stst.arith.matvec)."""
     n, m = at.shape
+    x0 = x[offset]
     for r in range(m):
-        out[r] = at[0, r] * x[0]
+        out[r] = at[0, r] * x0
     for c in range(1, n):
-        xc = x[c]
+        xc = x[offset + c]
         for r in range(m):
             out[r] += at[c, r] * xc
+
+
+@inline
+def _sparse_matvec_into(indptr, indices, data, x, out):
+    """out = a x from a's compressed columns, summed column by column: equal to :func:`_matvec_into`,
+    whose skipped terms are exact zeros (0·x adds nothing to a finite sum)."""
+    for r in range(out.size):
+        out[r] = 0.0
+    for c in range(indptr.size - 1):
+        xc = x[c]
+        for p in range(indptr[c], indptr[c + 1]):
+            out[indices[p]] += data[p] * xc
 
 
 @inline
@@ -89,16 +103,17 @@ def _quantise(value, resolution):
 
 
 @inline
-def _profile(kind, d, v, a, d_next, a_prev, has_prev, dt, tau, out):
+def _profile(kind, d, v, a, d_next, a_prev, has_prev, dt, dt2, tau, out):
+    """stst.profiles.profile_at at one offset ``tau`` (dt2 = dt**2; tau² and tau³ as products, as there)."""
     if kind == P_QUADRATIC:
-        out[0] = d + v * tau + 0.5 * a * tau**2
+        out[0] = d + v * tau + 0.5 * a * (tau * tau)
         out[1] = v + a * tau
         out[2] = a
     elif kind == P_CUBIC:
         jerk = (a - a_prev) / dt if has_prev else 0.0
-        v0 = v - jerk * dt**2 / 6
-        out[0] = d + v0 * tau + 0.5 * a * tau**2 + jerk * tau**3 / 6
-        out[1] = v0 + a * tau + 0.5 * jerk * tau**2
+        v0 = v - jerk * dt2 / 6
+        out[0] = d + v0 * tau + 0.5 * a * (tau * tau) + jerk * (tau * tau * tau) / 6
+        out[1] = v0 + a * tau + 0.5 * jerk * (tau * tau)
         out[2] = a + jerk * tau
     elif kind == P_LINEAR:
         slope = (d_next - d) / dt
@@ -143,7 +158,7 @@ def _controller(kind, cp, st, r0, r1, r2, y0, y1, y2):
 
 
 @inline
-def _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st):
+def _table_step(u, load, x, work, ad, bd, crow_a, d_load, tp, line, st):
     """The servo table of stst.table.ShakingTable: saturation, quantisation, delay, flow limit, end stop.
 
     tp = command_limit, command_resolution, delay_samples, flow_limit (V), stroke (mm),
@@ -161,7 +176,6 @@ def _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st):
         u = held
     if abs(u) > tp[3]:
         u = math.copysign(tp[3], u)
-    work = st[S_WORK : S_WORK + x.size]
     _matvec_into(ad, x, work)
     for r in range(x.size):
         x[r] = work[r] + (bd[r, 0] * u + bd[r, 1] * load)
@@ -199,13 +213,16 @@ def _ideal_follow(d, v, a, differenced, fs, st):
 def _specimen(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st, out):
     """Unit (exact FOH state, F = srow·x + dd d + dv v + da a) × n, measurement table, × factor.
 
+    phi: the unit's FOH matrix as compressed columns (indptr, indices, data): the
+    modes of a tank are uncoupled, so most of it is zero.
+
     sp = dd, dv, da, n, has_fmt, plate_and_shells, sensor_scale, subtracted, bias,
     shell_true, factor, wave_limit. Writes (fed back, true, table load) into out.
     """
     n_state = sx.size
     if st[S_SPEC_FIRST] == 0.0 and n_state > 0:  # stst.arith.foh_update
         a_prev = st[S_SPEC_A_PREV]
-        _matvec_into(phi, sx, swork)
+        _sparse_matvec_into(phi[0], phi[1], phi[2], sx, swork)
         for r in range(n_state):
             sx[r] = (swork[r] + g0[r] * a_prev) + g1[r] * a
     st[S_SPEC_FIRST] = 0.0
@@ -241,7 +258,9 @@ def _measure(m, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, forc
     for q in range(3):
         measured[m, q] = st[S_MEAS + q]
         true[m, q] = st[S_MEAS + 3 + q]
-    _specimen(st[S_MEAS + 3], st[S_MEAS + 4], st[S_MEAS + 5], sx, swork, phi, g0, g1, srow, sp, wall, st, spec_out)
+    _specimen(
+        st[S_MEAS + 3], st[S_MEAS + 4], st[S_MEAS + 5], sx, swork, phi, g0, g1, srow, sp, wall, st, spec_out
+    )
     for q in range(3):
         force[m, q] = spec_out[q]
 
@@ -278,6 +297,8 @@ def run_steps(
     ld = np.empty(3)
     spec_out = np.empty(3)
     f_vec, rhs, d_next = np.empty(nd), np.empty(nd), np.empty(nd)
+    twork = np.empty(x.size)
+    dt2, two_dt = dt**2, 2 * dt
     w_b, w_d = np.empty(nd), np.empty(nd)
     if i0 == 0:
         if ideal:
@@ -296,7 +317,7 @@ def run_steps(
             f_vec[r] = -Mi[r] * ag - e_vec[r] * fe
         if i == 0:  # start-up from rest (stst.integrators.cdm_start with v_0 = 0)
             a0 = np.linalg.solve(M, f_vec - K @ cdm_d)
-            cdm_d_prev[:] = cdm_d + 0.5 * dt**2 * a0
+            cdm_d_prev[:] = cdm_d + 0.5 * dt2 * a0
         # d_{i+1} = A⁻¹ (F_i − B d_i − D d_{i−1}), as stst.integrators.cdm_step
         _matvec_into(B, cdm_d, w_b)
         _matvec_into(D, cdm_d_prev, w_d)
@@ -305,26 +326,27 @@ def run_steps(
         _matvec_into(A_inv, rhs, d_next)
         for r in range(nd):
             response[0, i, r] = cdm_d[r]
-            response[1, i, r] = (d_next[r] - cdm_d_prev[r]) / (2 * dt)
-            response[2, i, r] = (d_next[r] - 2 * cdm_d[r] + cdm_d_prev[r]) / dt**2
+            response[1, i, r] = (d_next[r] - cdm_d_prev[r]) / two_dt
+            response[2, i, r] = (d_next[r] - 2 * cdm_d[r] + cdm_d_prev[r]) / dt2
         t_d, t_v, t_a, t_next = cdm_d[k_if], response[1, i, k_if], response[2, i, k_if], d_next[k_if]
         has_prev = st[S_HAS_A_PREV] != 0.0
         a_prev = st[S_A_PREV]
         st[S_HAS_A_PREV] = 1.0
         st[S_A_PREV] = t_a
-        cdm_d_prev[:] = cdm_d
-        cdm_d[:] = d_next
+        for r in range(nd):
+            cdm_d_prev[r] = cdm_d[r]
+            cdm_d[r] = d_next[r]
         result[4] = i
         if i == steps:
             break
         for k in range(n):
             tau = (k + 1) / fs if ideal else k / fs
             j = i * n + k + (1 if ideal else 0)
-            _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, tau, rd)
+            _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, dt2, tau, rd)
             if lead != 0.0:
-                _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, tau + lead, ld)
+                _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, dt2, tau + lead, ld)
             else:
-                ld[:] = rd
+                ld[0], ld[1], ld[2] = rd[0], rd[1], rd[2]
             target[j, 0] = rd[0] + g_d[j]
             target[j, 1] = rd[1] + g_v[j]
             target[j, 2] = rd[2] + g_a[j]
@@ -341,7 +363,7 @@ def run_steps(
             else:
                 u = _controller(ckind, cp, st, c0, c1, c2, st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
                 valve[j] = u
-                _table_step(u, force[i * n + k, 2], x, ad, bd, crow_a, d_load, tp, line, st)
+                _table_step(u, force[i * n + k, 2], x, twork, ad, bd, crow_a, d_load, tp, line, st)
             m = i * n + k + 1
             _measure(m, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, force, spec_out)
             result[5] = j
@@ -368,6 +390,7 @@ def run_ramp(
 ):  # fmt: skip
     """Drive the table along the interlock's ramp (stst.envelope.follow_ramp), recording each sample."""
     spec_out = np.empty(3)
+    twork = np.empty(x.size)
     load = force[last, 2]
     for r in range(rd.size):
         c0, c1, c2 = rd[r], rv[r], ra[r]
@@ -376,7 +399,7 @@ def run_ramp(
             _ideal_follow(c0, c1, c2, differenced, fs, st)
         else:
             u = _controller(ckind, cp, st, c0, c1, c2, st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
-            _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st)
+            _table_step(u, load, x, twork, ad, bd, crow_a, d_load, tp, line, st)
         command[first + r, 0], command[first + r, 1], command[first + r, 2] = c0, c1, c2
         target[first + r, 0], target[first + r, 1], target[first + r, 2] = c0, c1, c2
         valve[first + r] = u
@@ -396,8 +419,8 @@ def _structure(k, a, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, disp, 
             sx[r] = (swork[r] + g0[r] * a_prev) + g1[r] * a
     st[S_SPEC_FIRST] = 0.0
     st[S_SPEC_A_PREV] = a
-    _matvec_into(mk_t, sx[:n], w_k)
-    _matvec_into(mc_t, sx[n:], w_c)
+    _matvec_into(mk_t, sx, w_k, 0)
+    _matvec_into(mc_t, sx, w_c, n)
     shear = 0.0
     for r in range(n):
         disp[k, r] = sx[r]
@@ -408,7 +431,9 @@ def _structure(k, a, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, disp, 
 
 
 @inline
-def _stt_record(k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c):
+def _stt_record(
+    k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c
+):
     for q in range(3):
         measured[k, q] = st[S_MEAS + q]
         true[k, q] = st[S_MEAS + 3 + q]
@@ -427,8 +452,11 @@ def run_stt(
     """Samples k0 … k1−1 of the STT (stst.reference.shaking_table_test); ``result`` as in :func:`run_steps`."""
     n = sx.size // 2
     w_k, w_c = np.empty(n), np.empty(n)
+    twork = np.empty(x.size)
     for k in range(k0, k1):
-        _stt_record(k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c)
+        _stt_record(
+            k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c
+        )
         tripped = _check(bounds, st, valve[k - 1]) if (watched and k > 0) else -1
         if tripped >= 0 or not math.isfinite(st[S_MEAS + 3] + shear[k]):
             result[1] = k
@@ -441,9 +469,19 @@ def run_stt(
             return int(result[0])
         if k == total - 1:
             break
-        u = _controller(ckind, cp, st, command[k, 0], command[k, 1], command[k, 2], st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
+        u = _controller(
+            ckind,
+            cp,
+            st,
+            command[k, 0],
+            command[k, 1],
+            command[k, 2],
+            st[S_MEAS],
+            st[S_MEAS + 1],
+            st[S_MEAS + 2],
+        )
         valve[k] = u
-        _table_step(u, shear[k], x, ad, bd, crow_a, d_load, tp, line, st)
+        _table_step(u, shear[k], x, twork, ad, bd, crow_a, d_load, tp, line, st)
     result[0] = STATUS_OK
     return STATUS_OK
 
@@ -458,12 +496,37 @@ def run_stt_ramp(
     """The interlock's ramp after an STT trip (stst.envelope.follow_ramp), recording each sample."""
     n = sx.size // 2
     w_k, w_c = np.empty(n), np.empty(n)
+    twork = np.empty(x.size)
     load = shear[last]
     for r in range(rd.size):
         u = _controller(ckind, cp, st, rd[r], rv[r], ra[r], st[S_MEAS], st[S_MEAS + 1], st[S_MEAS + 2])
-        _table_step(u, load, x, ad, bd, crow_a, d_load, tp, line, st)
+        _table_step(u, load, x, twork, ad, bd, crow_a, d_load, tp, line, st)
         command[last + r, 0], command[last + r, 1], command[last + r, 2] = rd[r], rv[r], ra[r]
         valve[last + r] = u
         k = last + r + 1
-        _stt_record(k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c)
+        _stt_record(
+            k, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, measured, true, shear, disp, acc, w_k, w_c
+        )
         load = shear[k]
+
+
+@njit
+def ground_at(acc, vel, disp, dt, t, out_a, out_v, out_d):
+    """stst.motions.GroundKinematics.at, sample by sample, with the same arithmetic."""
+    n = acc.size
+    t_end = (n - 1) * dt
+    v_end, d_end0 = vel[n - 1], disp[n - 1]
+    for i in range(t.size):
+        ti = t[i]
+        k = min(max(int(math.floor(ti / dt + 1e-12)), 0), n - 2)
+        tau = max(ti - k * dt, 0.0)
+        if ti > t_end:
+            out_a[i] = 0.0
+            out_v[i] = v_end
+            out_d[i] = d_end0 + v_end * (ti - t_end)
+            continue
+        a0 = acc[k]
+        slope = (acc[k + 1] - a0) / dt
+        out_a[i] = a0 + slope * tau
+        out_v[i] = vel[k] + a0 * tau + slope * (tau * tau) / 2
+        out_d[i] = disp[k] + vel[k] * tau + a0 * (tau * tau) / 2 + slope * (tau * tau * tau) / 6

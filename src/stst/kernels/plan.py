@@ -88,10 +88,26 @@ def _unit_plan(unit, dt: float):
             raise NoKernel(f"the specimen {name} has no compiled kernel (amplitude-dependent damping)")
         phi, g0, g1 = foh_matrices(unit._A, unit._B, dt)
         limit = unit.max_wave_ratio * unit.tank.depth
-        return (phi, g0[:, 0], g1[:, 0], -unit._force_row, unit._wall, (0.0, 0.0, unit._rigid_mass), (limit, unit))
+        return (
+            phi,
+            g0[:, 0],
+            g1[:, 0],
+            -unit._force_row,
+            unit._wall,
+            (0.0, 0.0, unit._rigid_mass),
+            (limit, unit),
+        )
     if isinstance(unit, LinearOscillator):
         if unit.attachment == "ground":
-            return (np.zeros((0, 0)), empty, empty, empty, empty, (unit.stiffness, unit.damping, unit.mass), None)
+            return (
+                np.zeros((0, 0)),
+                empty,
+                empty,
+                empty,
+                empty,
+                (unit.stiffness, unit.damping, unit.mass),
+                None,
+            )
         A = np.array([[0.0, 1.0], [-unit.stiffness / unit.mass, -unit.damping / unit.mass]])
         phi, g0, g1 = foh_matrices(A, [[0.0], [-1.0]], dt)
         row = np.array([-unit.stiffness, -unit.damping])

@@ -33,7 +33,7 @@ from stst.kernels import NoKernel, require_numba
 from stst.kernels.plan import controller_plan, limits_plan, specimen_plan, table_plan
 from stst.profiles import PROFILES
 
-__all__ = ["check_compilable", "run_compiled"]
+__all__ = ["check_compilable", "run_compiled", "ground_at"]
 
 
 def _plans(test):
@@ -45,6 +45,35 @@ def _plans(test):
     if test.ideal:
         return specimen, None, None
     return specimen, table_plan(test.table), controller_plan(test.controller)
+
+
+def ground_at(ground, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`GroundKinematics.at <stst.motions.GroundKinematics.at>`, compiled, with the same arithmetic.
+
+    Parameters
+    ----------
+    ground : GroundKinematics
+    t : numpy.ndarray
+        Times [s].
+
+    Returns
+    -------
+    a, v, d : numpy.ndarray
+
+    Examples
+    --------
+    >>> from stst.motions import integrate, synthetic_motion
+    >>> g = integrate(synthetic_motion(seed=0, duration=1.0))
+    >>> t = np.linspace(0.0, 1.5, 7)
+    >>> all(np.array_equal(x, y) for x, y in zip(ground_at(g, t), g.at(t)))
+    True
+    """
+    from stst.kernels import loop
+
+    t = np.ascontiguousarray(t, dtype=float)
+    out = np.empty(t.size), np.empty(t.size), np.empty(t.size)
+    loop.ground_at(ground.acceleration, ground.velocity, ground.displacement, ground.dt, t, *out)
+    return out
 
 
 def check_compilable(test) -> None:
@@ -113,7 +142,13 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         tparams = np.array([math.inf, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0])
         ckind, cparams = 1, np.zeros(7)
     else:
-        ad, bd, row_a, load_gain, tparams = tplan.ad, tplan.bd, tplan.acceleration_row, tplan.load_gain, tplan.params
+        ad, bd, row_a, load_gain, tparams = (
+            tplan.ad,
+            tplan.bd,
+            tplan.acceleration_row,
+            tplan.load_gain,
+            tplan.params,
+        )
         ckind, cparams = ctrl
     differenced = test.ideal and test.table.derivatives == "differenced"
     limits = getattr(test.table, "limits", None)
@@ -132,7 +167,9 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
     swork = np.zeros_like(sx)
     # the kernels take the transposes, so that the products run down contiguous columns
     A_inv, B, D = (np.ascontiguousarray(m.T) for m in (cdm._A_inv, cdm._B, cdm._D))
-    ad_t, phi_t = np.ascontiguousarray(ad.T), np.ascontiguousarray(spec.phi.T)
+    ad_t = np.ascontiguousarray(ad.T)
+    columns = scipy.sparse.csc_array(spec.phi) if spec.phi.size else scipy.sparse.csc_array((0, 0))
+    phi_t = (columns.indptr.astype(np.int64), columns.indices.astype(np.int64), columns.data.astype(float))
     M, K = np.asarray(structure.M, dtype=float), np.asarray(structure.K, dtype=float)
     result = np.zeros(6)
     chunk = max(1, round(1.0 / dt))
@@ -185,4 +222,3 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
     if st[loop.S_WARN] != 0.0 and spec.warns is not None:
         spec.warns.warn_validity(float(st[loop.S_WARN_VALUE]), stacklevel=4)
     return (target, command, measured, true, valve, force, response, fed_back), outcome, trip, last, i
-
