@@ -2,12 +2,14 @@
 
 import numpy as np
 import pytest
+import scipy.linalg
+import scipy.sparse as sp
 
 from stst.errors import StabilityError
-from stst.integrators import CentralDifference, period_error, response, stability_limit
-from stst.motions import integrate, load_motion
+from stst.integrators import CentralDifference, SparseInverse, period_error, response, stability_limit
+from stst.motions import integrate, load_motion, synthetic_motion
 from stst.profiles import profile_samples
-from stst.structure import Structure, modes, paper_frame
+from stst.structure import Structure, modes, paper_frame, uniform_shear_frame
 
 
 def sdof(omega=2 * np.pi, zeta=0.0, m=1.0):
@@ -205,3 +207,86 @@ def test_paper_frame_under_el_centro_agrees_with_the_exact_solution(motions_dir)
         assert errors[dt] < bound
     # Second order: halving Δt divides the error by 4 (±10 %).
     assert errors[1 / 1024] / errors[1 / 2048] == pytest.approx(4.0, rel=0.1)
+
+
+# --- sparse substructures -------------------------------------------------------------------
+
+
+def sparse_copy(structure):
+    return Structure(
+        sp.csr_array(structure.M),
+        sp.csr_array(structure.C),
+        sp.csr_array(structure.K),
+        structure.interface_dof,
+    )
+
+
+def roundoff_bound(structure, dt, steps):
+    # Round-off accumulation in the CDM: each step rounds d_{i+1} by about ε|d|, a velocity error
+    # ε|d|/Δt that the lowest mode turns into a free vibration of amplitude ε|d|/(ω₁Δt); N steps
+    # add at most linearly. Two correct implementations that round differently (a dense inverse
+    # vs a sparse factorisation) may therefore differ by N ε / (ω₁ Δt) relative to the peak.
+    w1 = modes(structure.dense(), n_modes=1).omega[0]
+    return steps * np.finfo(float).eps / (w1 * dt)
+
+
+@pytest.mark.parametrize(
+    ("name", "dt"), [("paper", 1 / 2048), ("frame50", 1 / 1024), ("frame50-consistent", 1 / 1024)]
+)
+def test_sparse_and_dense_central_difference_agree(name, dt):
+    # Same algorithm, same start-up; the sparse path factorises A once (SuperLU) where the dense
+    # one inverts it, so the two agree to round-off (bound above), with a prescribed interface force.
+    structure = {
+        "paper": sparse_copy(paper_frame()),
+        "frame50": uniform_shear_frame(50, 357.5, 586_500.0),
+        "frame50-consistent": uniform_shear_frame(50, 357.5, 586_500.0, mass="consistent"),
+    }[name]
+    ag = integrate(synthetic_motion(seed=1, duration=4.0).resampled(dt)).acceleration
+    fe = 20.0 * np.sin(2 * np.pi * 3.0 * np.arange(ag.size) * dt)
+    sparse = response(structure, ag, dt, fe=fe)
+    dense = response(structure.dense(), ag, dt, fe=fe)
+    for x, y in ((sparse.d, dense.d), (sparse.v, dense.v), (sparse.a, dense.a)):
+        assert np.max(np.abs(x - y)) <= roundoff_bound(structure, dt, ag.size) * np.max(np.abs(y))
+
+
+def test_sparse_step_targets_match_the_dense_ones():
+    frame = uniform_shear_frame(50, 357.5, 586_500.0)
+    a, b = CentralDifference(frame, 1 / 1024), CentralDifference(frame.dense(), 1 / 1024)
+    for i in range(50):
+        ta, tb = a.step(ag=0.5 * np.sin(0.1 * i), fe=3.0), b.step(ag=0.5 * np.sin(0.1 * i), fe=3.0)
+        assert ta.d_next == pytest.approx(tb.d_next, rel=1e-12, abs=1e-18)
+        assert ta.a == pytest.approx(tb.a, rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("mass", ["lumped", "consistent"])
+def test_stability_limit_of_a_sparse_frame_matches_the_dense_one(mass):
+    # Reference: 2/ω_max from all eigenvalues of the densified problem (LAPACK eigh). The sparse
+    # limit is bracketed by positive-definiteness certificates to a relative 1e-10 and is never
+    # above the true limit (only the dense reference's own round-off, ~1e-15, may differ).
+    frame = uniform_shear_frame(200, 357.5, 586_500.0, mass=mass)
+    dense = 2 / np.sqrt(scipy.linalg.eigh(frame.K.toarray(), frame.M.toarray(), eigvals_only=True)[-1])
+    limit = stability_limit(frame)
+    assert dense * (1 - 1e-9) <= limit <= dense * (1 + 1e-13)
+    assert stability_limit(frame.dense()) == pytest.approx(dense, rel=1e-12)
+
+
+def test_sparse_cdm_refuses_a_step_beyond_its_limit():
+    frame = uniform_shear_frame(1000, 357.5, 586_500.0)
+    limit = stability_limit(frame)
+    # lumped uniform chain: ω_max = 2√(k/m) sin((2n − 1)π / (2(2n + 1))) ≈ 2√(k/m)
+    assert limit == pytest.approx(1 / np.sqrt(586_500.0 / 357.5), rel=1e-5)
+    with pytest.raises(StabilityError, match="omega_max"):
+        CentralDifference(frame, 1.01 * limit)
+
+
+def test_sparse_inverse_is_the_inverse():
+    # Diagonal A: the reciprocal; banded A: the SuperLU solve, against numpy's dense solve.
+    rng = np.random.default_rng(0)
+    frame = uniform_shear_frame(40, 357.5, 586_500.0, mass="consistent")
+    A = frame.M / 1024.0**2 + frame.C * 512.0
+    r = rng.standard_normal(40)
+    np.testing.assert_allclose(SparseInverse(A) @ r, np.linalg.solve(A.toarray(), r), rtol=1e-12)
+    diag = sp.diags_array(rng.uniform(1, 2, 40))
+    assert SparseInverse(diag).diagonal
+    # r · (1/a) rounds twice where r / a rounds once: within two units in the last place
+    np.testing.assert_allclose(SparseInverse(diag) @ r, r / diag.diagonal(), rtol=2 * np.finfo(float).eps)

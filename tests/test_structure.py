@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+import scipy.linalg
+import scipy.sparse as sp
 
 from stst.errors import ParameterError
 from stst.structure import (
@@ -11,6 +13,8 @@ from stst.structure import (
     paper_frame,
     rayleigh_damping,
     shear_frame,
+    uniform_shear_frame,
+    uniform_shear_frame_omega,
 )
 
 
@@ -106,3 +110,138 @@ def test_bad_shear_frame_input():
         shear_frame([1.0, 1.0], [1.0])
     with pytest.raises(ParameterError, match="zeta"):
         rayleigh_damping(EYE, K_OK, -0.1)
+
+
+# --- sparse substructures -------------------------------------------------------------------
+
+
+def sparse_copy(structure):
+    return Structure(
+        sp.csr_array(structure.M),
+        sp.csr_array(structure.C),
+        sp.csr_array(structure.K),
+        structure.interface_dof,
+    )
+
+
+def test_sparse_paper_frame_keeps_its_matrices_and_modes():
+    # The same matrices held sparse: identical entries, and the same modes as the dense frame
+    # (both by the dense eigensolver, so to round-off).
+    f = paper_frame()
+    s = sparse_copy(f)
+    assert s.is_sparse and not f.is_sparse and s.lumped_mass
+    for a, b in ((s.M, f.M), (s.C, f.C), (s.K, f.K)):
+        np.testing.assert_array_equal(a.toarray(), b)
+    np.testing.assert_allclose(modes(s).omega, modes(f).omega, rtol=1e-13)
+    assert s.total_mass == pytest.approx(f.total_mass, rel=1e-15)
+    heavier = s.with_added_mass(51.8)
+    assert heavier.is_sparse and heavier.M[2, 2] == pytest.approx(357.5 + 51.8)
+
+
+def test_sparse_validation_never_densifies(monkeypatch):
+    # Every check works on the stored entries: forbid toarray() while a 20,000-DOF frame is built.
+    def refuse(self, *args, **kwargs):
+        raise AssertionError("densified")
+
+    monkeypatch.setattr(sp.csr_array, "toarray", refuse)
+    monkeypatch.setattr(sp.csr_array, "todense", refuse)
+    frame = uniform_shear_frame(20_000, 357.5, 586_500.0, mass="consistent")
+    assert frame.n_dof == 20_000 and not frame.lumped_mass
+
+
+SP_EYE = sp.eye_array(3, format="csr")
+SP_K = sp.csr_array(np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]]))
+# Symmetric, positive diagonal, not diagonally dominant: Gershgorin cannot decide, the LDLᵀ does.
+NOT_PD = sp.csr_array(
+    np.array([[2.0, 1.5, 0.0], [1.5, 2.0, 1.5], [0.0, 1.5, 2.0]])
+)  # eigenvalue 2 − 1.5√2 < 0
+PD = sp.csr_array(
+    np.array([[2.0, 1.2, 0.0], [1.2, 2.0, 1.2], [0.0, 1.2, 2.0]])
+)  # eigenvalues 2 ± 1.2√2, 2 > 0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name", "fragment"),
+    [
+        (
+            dict(M=SP_EYE, C=0 * SP_EYE, K=sp.csr_array(np.array([[2.0, -1.0], [-1.0, 1.0]]))),
+            "K",
+            "same as M",
+        ),
+        (
+            dict(M=SP_EYE, C=0 * SP_EYE, K=SP_K + sp.csr_array(([0.5], ([0], [1])), shape=(3, 3))),
+            "K",
+            "K[0,1] = -0.5",
+        ),
+        (dict(M=sp.diags_array([1.0, -1.0, 1.0]).tocsr(), C=0 * SP_EYE, K=SP_K), "M", "positive masses"),
+        (dict(M=NOT_PD, C=0 * SP_EYE, K=SP_K), "M", "positive definite"),
+        (dict(M=SP_EYE, C=0 * SP_EYE, K=NOT_PD), "K", "semi-definite"),
+        (dict(M=SP_EYE, C=-0.1 * SP_EYE, K=SP_K), "C", "semi-definite"),
+        (
+            dict(
+                M=SP_EYE, C=0 * SP_EYE, K=sp.csr_array(np.array([[np.nan, 0, 0], [0, 1.0, 0], [0, 0, 1.0]]))
+            ),
+            "K",
+            "NaN",
+        ),
+    ],
+)
+def test_bad_sparse_structures_are_refused_like_dense_ones(kwargs, name, fragment):
+    with pytest.raises(ParameterError) as info:
+        Structure(**kwargs)
+    assert info.value.name == name and fragment in str(info.value)
+
+
+def test_sparse_definiteness_decided_beyond_gershgorin():
+    # PD is not diagonally dominant either, but positive definite: accepted (as M and as K).
+    s = Structure(PD, 0 * SP_EYE, PD)
+    assert s.n_dof == 3 and not s.lumped_mass
+    # A semi-definite K (a free chain: a rigid-body mode) is accepted, as in the dense check.
+    free = sp.csr_array(np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]]))
+    assert Structure(SP_EYE, 0 * SP_EYE, free).n_dof == 3
+
+
+@pytest.mark.parametrize("mass", ["lumped", "consistent"])
+def test_uniform_frame_modes_match_dense_eigh(mass):
+    # Reference: scipy.linalg.eigh of the densified K φ = ω² M φ (LAPACK). The sparse modes come
+    # from shift-invert Lanczos with ARPACK's default tolerance (machine precision), so the
+    # frequencies agree to 1e-10 and the mass-normalised shapes to 1e-8 (eigenvectors are
+    # less well conditioned than eigenvalues: the gap between modes enters).
+    frame = uniform_shear_frame(300, 357.5, 586_500.0, mass=mass)
+    sparse_modes = modes(frame, n_modes=6)
+    values, shapes = scipy.linalg.eigh(frame.K.toarray(), frame.M.toarray(), subset_by_index=[0, 5])
+    np.testing.assert_allclose(sparse_modes.omega, np.sqrt(values), rtol=1e-10)
+    shapes = shapes * np.sign(shapes[-1])  # the sign convention of modes(): positive at the roof
+    np.testing.assert_allclose(sparse_modes.shapes, shapes, atol=1e-8 * np.abs(shapes).max())
+    phi = sparse_modes.shapes
+    np.testing.assert_allclose(phi.T @ (frame.M @ phi), np.eye(6), atol=1e-10)
+    # Rayleigh damping puts exactly ζ = 2 % in modes 1 and 2 (α, β from those two frequencies).
+    np.testing.assert_allclose(sparse_modes.zeta[:2], 0.02, rtol=1e-8)
+    if mass == "lumped":
+        # Closed form of the fixed-free chain: ω_j = 2√(k/m) sin((2j − 1)π / (2(2n + 1))).
+        closed = uniform_shear_frame_omega(300, 357.5, 586_500.0, np.arange(1, 7))
+        np.testing.assert_allclose(sparse_modes.omega, closed, rtol=1e-10)
+
+
+def test_uniform_frame_builders_agree_with_shear_frame():
+    # The same tridiagonal K and diagonal M as the general shear-frame builder, sparse or dense.
+    u = uniform_shear_frame(5, 2.0, 30.0, damping_ratio=0.0)
+    g = shear_frame([2.0] * 5, [30.0] * 5, sparse=True)
+    np.testing.assert_array_equal(u.K.toarray(), g.K.toarray())
+    np.testing.assert_array_equal(u.M.toarray(), shear_frame([2.0] * 5, [30.0] * 5).M)
+    dense = uniform_shear_frame(5, 2.0, 30.0, damping="stiffness", sparse=False)
+    assert not dense.is_sparse
+    assert modes(dense).zeta[0] == pytest.approx(0.02, rel=1e-10)  # C = βK with ζ in mode 1
+    C = rayleigh_damping(u.M, u.K, 0.05)  # sparse in, sparse out, from the two lowest modes only
+    assert sp.issparse(C)
+    np.testing.assert_allclose(modes(Structure(u.M, C, u.K)).zeta[:2], 0.05, rtol=1e-10)
+
+
+def test_large_sparse_modes_need_a_mode_count():
+    frame = uniform_shear_frame(3000, 357.5, 586_500.0, damping_ratio=0.0)
+    with pytest.raises(ParameterError, match="n_modes: expected a number of modes"):
+        modes(frame)
+    with pytest.raises(ParameterError, match="n_storeys"):
+        uniform_shear_frame(0, 1.0, 1.0)
+    with pytest.raises(ParameterError, match="damping"):
+        uniform_shear_frame(3, 1.0, 1.0, damping="modal")

@@ -6,6 +6,13 @@ factor (simulated seconds per wall-clock second; above 1 the loop could run a
 test in real time on this machine). The numbers are for this interpreter and
 machine: they say where the time goes, they prove nothing elsewhere.
 
+:func:`loop_benchmarks` times the paper's whole STST on the compiled loop against wall
+time and against the Python reference loop (same run, largest difference).
+:func:`ns_benchmarks` measures the numerical substructure alone: the compiled
+CDM against OpenSees' ``CentralDifference`` on the paper's frame under El Centro
+(time ratio and largest difference), the step of a 10,000-DOF sparse shear
+frame, and the largest frame whose step stays under Δt = 1/1024 s.
+
 Examples
 --------
 >>> rows = run_benchmarks(["cdm"], seconds=0.05, repeat=1)
@@ -15,15 +22,20 @@ Examples
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import time
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from stst.errors import ParameterError, check_positive
 
-__all__ = ["CASES", "run_benchmarks"]
+__all__ = ["CASES", "run_benchmarks", "ns_benchmarks", "NS_KEYS", "loop_benchmarks", "LOOP_KEYS"]
 
 
 def _ground(seconds: float):
@@ -186,3 +198,351 @@ def run_benchmarks(
             }
         )
     return rows
+
+
+# ---------------------------------------------------------------------------------------------
+# The numerical substructure alone: compiled CDM vs OpenSees, and large sparse frames
+
+NS_KEYS = (
+    "ns_time_ratio_vs_opensees",
+    "ns_max_rel_diff_vs_opensees",
+    "large_ns_dofs",
+    "large_ns_step_us",
+    "large_ns_max_realtime_dofs",
+)
+"""The top-level keys :func:`ns_benchmarks` adds to ``stst bench --json``."""
+
+NS_DT = 1 / 2048
+"""Step of the OpenSees comparison [s]."""
+
+LARGE_NS_DT = 1 / 1024
+"""Step of the large-frame measurements [s]: the real-time budget of one step."""
+
+LARGE_NS_DOFS = 10_000
+
+ELCENTRO = "elcentro_1940_ns_peknold_dt002.AT2"
+
+# Large frames: the paper's roof storey (357.5 kg, 586 500 N/m) repeated, 2 % Rayleigh damping.
+_STOREY_KG, _STOREY_N_M, _ZETA = 357.5, 586_500.0, 0.02
+
+# Run in a child process (OpenSees prints on exit): the same M, C, K as zeroLength springs and
+# dashpots (an Elastic material with damping tangent eta) between the DOFs and to the ground, the
+# record as a UniformExcitation, CentralDifference with a once-factorised Linear algorithm; one
+# analyze(N) call timed (best of `repeat` fresh models), then one more with a recorder for the roof.
+_OPENSEES_CHILD = r"""
+import json, os, sys, tempfile, time
+import openseespy.opensees as ops
+
+case = json.load(sys.stdin)
+M, C, K, ag, dt = case["M"], case["C"], case["K"], case["ag"], case["dt"]
+n = len(M)
+
+def build():
+    ops.wipe()
+    ops.model("basic", "-ndm", 1, "-ndf", 1)
+    ops.node(0, 0.0)
+    ops.fix(0, 1)
+    for i in range(n):
+        ops.node(i + 1, 0.0)
+        ops.mass(i + 1, M[i][i])
+    links = [(0, i + 1, sum(K[i]), sum(C[i])) for i in range(n)]
+    links += [(i + 1, j + 1, -K[i][j], -C[i][j]) for i in range(n) for j in range(i + 1, n)
+              if K[i][j] != 0 or C[i][j] != 0]
+    for tag, (a, b, k, c) in enumerate(links, start=1):
+        ops.uniaxialMaterial("Elastic", tag, k, c)
+        ops.element("zeroLength", tag, a, b, "-mat", tag, "-dir", 1)
+    ops.timeSeries("Path", 1, "-dt", dt, "-values", *ag)
+    ops.pattern("UniformExcitation", 1, 1, "-accel", 1)
+    ops.constraints("Plain")
+    ops.numberer("Plain")
+    ops.system("FullGeneral")
+    ops.algorithm("Linear", "-factorOnce")
+    ops.integrator("CentralDifference")
+    ops.analysis("Transient")
+
+best = float("inf")
+for _ in range(case["repeat"]):
+    build()
+    start = time.perf_counter()
+    ops.analyze(len(ag) - 1, dt)
+    best = min(best, time.perf_counter() - start)
+build()
+path = os.path.join(tempfile.mkdtemp(), "roof.out")
+ops.recorder("Node", "-file", path, "-precision", 17, "-time", "-node", n, "-dof", 1, "disp")
+ops.analyze(len(ag) - 1, dt)
+ops.wipe()
+with open(path) as f:
+    rows = [[float(x) for x in line.split()] for line in f if line.strip()]
+json.dump({"seconds": best, "roof": [r[1] for r in rows], "time": [r[0] for r in rows]}, sys.stdout)
+"""
+
+
+def _motions_dir() -> Path:
+    shared = os.environ.get("STST_SHARED")
+    root = Path(shared) if shared else Path(__file__).resolve().parents[3] / "shared"
+    return root / "data" / "motions"
+
+
+def _opensees_comparison(repeat: int) -> dict:
+    """Compiled CDM vs OpenSees' CentralDifference: paper frame, El Centro, Δt = 1/2048 s."""
+    from stst.kernels.cdm import cdm_arrays, cdm_run
+    from stst.motions import integrate, load_motion
+    from stst.structure import paper_frame
+
+    record = _motions_dir() / ELCENTRO
+    if not record.is_file():
+        return {"ns_note": f"record {record} not found (set STST_SHARED to the shared/ folder)"}
+    probe = subprocess.run(
+        [sys.executable, "-c", "import openseespy.opensees"], capture_output=True, text=True
+    )
+    if probe.returncode != 0:
+        return {"ns_note": "openseespy not available: " + probe.stderr.strip()[-200:]}
+    kin = integrate(load_motion(record))
+    n_steps = int(round(kin.duration / NS_DT)) + 1
+    ag = kin.at(np.arange(n_steps) * NS_DT)[0]
+    frame = paper_frame()
+    case = {"M": frame.M.tolist(), "C": frame.C.tolist(), "K": frame.K.tolist(), "ag": ag.tolist()}
+    case.update(dt=NS_DT, repeat=repeat)
+    child = subprocess.run(
+        [sys.executable, "-c", _OPENSEES_CHILD], input=json.dumps(case), capture_output=True, text=True
+    )
+    if child.returncode != 0:
+        return {"ns_note": "OpenSees run failed: " + child.stderr.strip()[-300:]}
+    result = json.loads(child.stdout)
+    theirs = np.concatenate([[0.0], result["roof"]])
+    arrays = cdm_arrays(frame, NS_DT)
+    roof = frame.interface_dof
+
+    def ours() -> np.ndarray:  # OpenSees' start-up d_{-1} = d_0, so that the difference is arithmetic
+        return cdm_run(arrays, ag, dofs=[roof], start="constant")[:, 0]
+
+    ours()  # compile (or load the cache) outside the timing
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        mine = ours()
+        best = min(best, time.perf_counter() - start)
+    if theirs.size != mine.size:
+        return {"ns_note": f"OpenSees recorded {theirs.size} samples, we {mine.size}"}
+    return {
+        "ns_time_ratio_vs_opensees": best / result["seconds"],
+        "ns_max_rel_diff_vs_opensees": float(np.max(np.abs(mine - theirs)) / np.max(np.abs(theirs))),
+        "ns_steps": int(n_steps - 1),
+        "ns_seconds_ours": best,
+        "ns_seconds_opensees": result["seconds"],
+        "ns_note": None,
+    }
+
+
+def _large_frame_step_us(n_dof: int, min_steps: int = 200, seconds: float = 0.25) -> float:
+    """Median wall time [µs] of one compiled CDM step with the interface force, n-storey frame."""
+    from stst.kernels.cdm import cdm_arrays, cdm_step_tridiagonal_ground
+    from stst.structure import uniform_shear_frame
+
+    frame = uniform_shear_frame(n_dof, _STOREY_KG, _STOREY_N_M, damping_ratio=_ZETA)
+    arrays = cdm_arrays(frame, LARGE_NS_DT)
+    tri, Mi, k = arrays.tri, arrays.Mi, arrays.interface_dof
+    d, d_prev, out = np.zeros(n_dof), np.zeros(n_dof), np.zeros(n_dof)
+    w = 2 * np.pi * 2.0 * LARGE_NS_DT
+    cdm_step_tridiagonal_ground(*tri, Mi, 0.0, k, 0.0, d, d_prev, out)  # compile / load the cache
+    times = []
+    i = 0
+    clock = time.perf_counter
+    spent = 0.0
+    while i < min_steps or spent < seconds:
+        ag, fe = np.sin(w * i), 10.0 * np.cos(w * i)  # a 2 Hz ground motion and interface force
+        start = clock()
+        cdm_step_tridiagonal_ground(*tri, Mi, ag, k, fe, d, d_prev, out)
+        elapsed = clock() - start
+        times.append(elapsed)
+        spent += elapsed
+        d_prev, d, out = d, out, d_prev
+        i += 1
+        if i >= 20 * min_steps:
+            break
+    return float(np.median(times) * 1e6)
+
+
+def _max_realtime_dofs(budget_us: float, start: int = LARGE_NS_DOFS, grid: float = 0.05) -> tuple[int, dict]:
+    """Largest frame whose median step is under ``budget_us``: doubling, then bisection to ``grid``."""
+    measured: dict[int, float] = {}
+
+    def fits(n: int) -> bool:
+        measured[n] = _large_frame_step_us(n, min_steps=100, seconds=0.15)
+        return measured[n] < budget_us
+
+    low, high = 0, start
+    while fits(high):
+        low, high = high, 2 * high
+        if high > 50_000_000:
+            return low, measured
+    while low and high - low > grid * low:
+        mid = int(round((low + high) / 2, -3))
+        if mid in (low, high):
+            break
+        if fits(mid):
+            low = mid
+        else:
+            high = mid
+    return low, measured
+
+
+def ns_benchmarks(repeat: int = 3, search: bool = True) -> dict:
+    """The numerical-substructure keys of ``stst bench --json`` (see :data:`NS_KEYS`).
+
+    * ``ns_time_ratio_vs_opensees`` — wall time of our compiled :func:`stst.kernels.cdm.cdm_run`
+      over OpenSees' ``analyze(N)`` with ``CentralDifference``, the paper's frame (M, C, K as
+      printed) under the whole El Centro record resampled linearly to Δt = 1/2048 s, best of
+      ``repeat``; model building and numba compilation excluded on both sides. Target ≤ 0.1.
+    * ``ns_max_rel_diff_vs_opensees`` — max |d_ours − d_OpenSees| / max |d_OpenSees| of the roof,
+      both started with d_{−1} = d_0 (OpenSees' start-up). Target ≤ 1e-8.
+    * ``large_ns_dofs``, ``large_ns_step_us`` — the median time of one compiled CDM step with
+      the interface force of a 10,000-storey sparse shear frame at Δt = 1/1024 s, per Python call.
+    * ``large_ns_max_realtime_dofs`` — the largest such frame whose median step stays under
+      Δt = 1/1024 s (sizes doubled from 10,000, then bisected to 5 %). Target ≥ 100,000.
+
+    A part that cannot run gives ``None`` and says why in ``ns_note`` (the record or openseespy
+    missing) or ``large_ns_note`` (numba missing).
+
+    Parameters
+    ----------
+    repeat : int
+        Repetitions of the OpenSees comparison; the fastest is kept on each side.
+    search : bool
+        Also search the largest real-time frame (some ten seconds).
+
+    Returns
+    -------
+    dict
+        The :data:`NS_KEYS`, the notes, and details: ``ns_steps``, ``ns_seconds_ours``,
+        ``ns_seconds_opensees``, ``large_ns_dt_s``, ``large_ns_search_us`` (size → µs).
+
+    Examples
+    --------
+    >>> "large_ns_max_realtime_dofs" in NS_KEYS
+    True
+    >>> r = ns_benchmarks(repeat=1, search=False)   # doctest: +SKIP
+    >>> r["ns_time_ratio_vs_opensees"] < 0.1, r["ns_max_rel_diff_vs_opensees"] < 1e-8   # doctest: +SKIP
+    (True, True)
+    """
+    result: dict = dict.fromkeys(NS_KEYS)
+    try:
+        import stst.kernels.cdm  # noqa: F401  (numba)
+    except ImportError as exc:
+        result["ns_note"] = result["large_ns_note"] = str(exc)
+        return result
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result.update(_opensees_comparison(repeat))
+        result["large_ns_dofs"] = LARGE_NS_DOFS
+        result["large_ns_step_us"] = _large_frame_step_us(LARGE_NS_DOFS)
+        result["large_ns_dt_s"] = LARGE_NS_DT
+        if search:
+            best, measured = _max_realtime_dofs(LARGE_NS_DT * 1e6)
+            result["large_ns_max_realtime_dofs"] = best
+            result["large_ns_search_us"] = {str(n): t for n, t in sorted(measured.items())}
+        result["large_ns_note"] = None
+    return result
+
+
+LOOP_KEYS = (
+    "realtime_factor",
+    "realtime_factor_shallow_water",
+    "speedup_vs_reference",
+    "fast_vs_reference_max_rel_diff",
+)
+"""The whole-loop keys of ``stst bench --json`` (:func:`loop_benchmarks`)."""
+
+LOOP_SECONDS = 60.0
+"""Length of the paper's STST that :func:`loop_benchmarks` times [s]."""
+
+
+def _paper_stst(specimen, engine: str):
+    from stst.control import TABLE1_GAINS, make_controller
+    from stst.hybrid import HybridTest
+    from stst.structure import paper_frame
+    from stst.table import PAPER_FS_HZ, paper_table
+
+    controller = make_controller(TABLE1_GAINS, PAPER_FS_HZ)
+    return HybridTest(paper_frame(), specimen, paper_table(), controller, dt=1 / PAPER_FS_HZ, engine=engine)
+
+
+def _best_run(test, ground, repeat: int):
+    best, result = np.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = test.run(ground, duration=LOOP_SECONDS)
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def _max_rel_diff(a, b) -> float:
+    worst = 0.0
+    for group in ("fast", "slow"):
+        for name, (values, _) in a[group].signals.items():
+            other = b[group].signals[name][0]
+            scale = max(float(np.max(np.abs(values))), np.finfo(float).tiny)
+            worst = max(worst, float(np.max(np.abs(values - other))) / scale)
+    return worst
+
+
+def loop_benchmarks(repeat: int = 3) -> dict:
+    """The whole-loop keys of ``stst bench --json`` (see :data:`LOOP_KEYS`).
+
+    * ``realtime_factor`` — 60 s of the paper's STST (TVCM-VPF with Table 1's gains; the paper's
+      specimen: 4 linear tanks of 10 modes on the measurement table, × 6; Δt = 1/2048 s,
+      fs = 2048 Hz) under a seeded synthetic motion, over the wall time of ``HybridTest.run``
+      (compiled loop, compilation excluded, best of ``repeat``). Target ≥ 1000.
+    * ``realtime_factor_shallow_water`` — the same with the shallow-water tank on 40 cells
+      (which has no compiled kernel yet: the Python loop runs it). Target ≥ 200.
+    * ``speedup_vs_reference`` — wall time of the Python reference loop over the compiled one on
+      the paper's run; ``fast_vs_reference_max_rel_diff`` — the largest difference of any signal
+      between the two, relative to the signal's peak. Target ≤ 1e-12.
+
+    Without numba the compiled keys are None and ``loop_note`` says why.
+
+    Parameters
+    ----------
+    repeat : int
+        Repetitions of the compiled runs; the fastest is kept (the reference and the
+        shallow-water runs are timed once).
+
+    Returns
+    -------
+    dict
+        The :data:`LOOP_KEYS`, ``loop_note``, ``loop_seconds_compiled``, ``loop_seconds_reference``,
+        ``loop_seconds_shallow_water``.
+
+    Examples
+    --------
+    >>> "realtime_factor" in LOOP_KEYS
+    True
+    >>> loop_benchmarks(repeat=1)["realtime_factor"] > 1   # doctest: +SKIP
+    True
+    """
+    from stst.experiments.earthquake import paper_specimen
+    from stst.kernels import numba_or_none
+    from stst.specimens import ShallowWaterTLD, paper_measurement_table, paper_tank
+
+    result: dict = dict.fromkeys(LOOP_KEYS)
+    result["loop_note"] = None
+    ground = _ground(LOOP_SECONDS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        shallow = paper_measurement_table(ShallowWaterTLD(paper_tank(), n_cells=40), subtract_shells=True)
+        seconds, _ = _best_run(_paper_stst(shallow, "auto"), ground, 1)
+        result["realtime_factor_shallow_water"] = LOOP_SECONDS / seconds
+        result["loop_seconds_shallow_water"] = seconds
+        if numba_or_none() is None:
+            result["loop_note"] = "numba is not installed: pip install 'stst[fast]'"
+            return result
+        compiled = _paper_stst(paper_specimen(), "compiled")
+        compiled.run(ground, duration=min(1.0, LOOP_SECONDS))  # compile (or load the cache) outside the timing
+        fast_seconds, fast = _best_run(compiled, ground, repeat)
+        slow_seconds, slow = _best_run(_paper_stst(paper_specimen(), "python"), ground, 1)
+    result["realtime_factor"] = LOOP_SECONDS / fast_seconds
+    result["speedup_vs_reference"] = slow_seconds / fast_seconds
+    result["fast_vs_reference_max_rel_diff"] = _max_rel_diff(slow, fast)
+    result["loop_seconds_compiled"] = fast_seconds
+    result["loop_seconds_reference"] = slow_seconds
+    return result

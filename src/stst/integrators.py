@@ -22,6 +22,16 @@ The numbers are plain functions (:func:`cdm_coefficients`, :func:`cdm_step`)
 over arrays so that a compiled loop can call them; :class:`CentralDifference`
 only holds the parameters and the two displacement vectors of state.
 
+Sparse substructures (``scipy.sparse`` M, C, K, see :class:`~stst.structure.Structure`)
+step in O(nonzeros): A is factorised once, as the reciprocal of its diagonal
+when A is diagonal (lumped mass, mass-proportional or no damping), otherwise by
+a sparse LDLᵀ (``scipy.sparse.linalg.splu`` with a symmetric ordering; A is
+symmetric positive definite) whose triangular solves are applied each step —
+see :class:`SparseInverse`. The compiled kernels (:mod:`stst.kernels.cdm`)
+factor A as a band matrix instead. The stability limit of a sparse structure
+is bracketed by positive-definiteness tests of σM − K, without eigenvalues
+(:func:`stability_limit`).
+
 Examples
 --------
 >>> import numpy as np
@@ -41,6 +51,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
+import scipy.sparse.csgraph
+import scipy.sparse.linalg
 
 from stst.arith import matvec
 from stst.errors import (
@@ -60,6 +73,7 @@ __all__ = [
     "cdm_coefficients",
     "cdm_step",
     "cdm_start",
+    "SparseInverse",
     "stability_limit",
     "period_error",
     "response",
@@ -70,8 +84,94 @@ INTEGRATION_METHODS = ("cdm", "exact")
 """Methods of :func:`response`: the paper's CDM, or the exact solution for piecewise-linear loads."""
 
 
+_BISECTION_RTOL = 1e-10
+"""Relative width of the certified bracket of ω²_max that :func:`stability_limit` stops at."""
+
+_BAND_MAX_ENTRIES = 50_000_000
+"""Beyond n × (bandwidth + 1) entries the certificates use a sparse LDLᵀ instead of a band Cholesky."""
+
+
+def _bandwidth(*matrices: scipy.sparse.csr_array) -> int:
+    width = 0
+    for matrix in matrices:
+        coo = matrix.tocoo()
+        if coo.nnz:
+            width = max(width, int(np.abs(coo.row - coo.col).max()))
+    return width
+
+
+def _upper_band(matrix: scipy.sparse.csr_array, p: int) -> np.ndarray:
+    """LAPACK upper band storage ``ab[p + i − j, j] = a_ij`` (i ≤ j) of a symmetric matrix."""
+    coo = matrix.tocoo()
+    keep = coo.row <= coo.col
+    ab = np.zeros((p + 1, matrix.shape[0]))
+    ab[p + coo.row[keep] - coo.col[keep], coo.col[keep]] = coo.data[keep]
+    return ab
+
+
+def _largest_sparse_eigenvalue(K: scipy.sparse.csr_array, M: scipy.sparse.csr_array) -> float:
+    """A certified upper bound, within a relative 1e-10, of λ_max of K φ = λ M φ (K ⪰ 0, M ≻ 0).
+
+    Sylvester's law of inertia: σ > λ_max exactly when σ M − K is positive
+    definite, which a Cholesky factorisation decides (in O(n p²) for a band of
+    half-width p, after a reverse Cuthill–McKee reordering when that narrows it).
+    K_ii / M_ii ≤ λ_max (a Rayleigh quotient) starts the bracket, doubling
+    finds a certified upper end, bisection narrows it; the upper end is returned.
+    """
+    from stst.matrix_checks import ldl_pivots_positive
+
+    diag_k, diag_m = K.diagonal(), M.diagonal()
+    low = float(np.max(diag_k / diag_m, initial=0.0))
+    if low <= 0:  # a semi-definite K with a zero diagonal is zero
+        return 0.0
+    p = _bandwidth(K, M)
+    if p > 16:
+        perm = scipy.sparse.csgraph.reverse_cuthill_mckee(
+            scipy.sparse.csr_array(abs(K) + abs(M)), symmetric_mode=True
+        )
+        K2, M2 = K[perm][:, perm], M[perm][:, perm]
+        if _bandwidth(K2, M2) < p:
+            K, M, p = K2, M2, _bandwidth(K2, M2)
+    n = M.shape[0]
+    if n * (p + 1) <= _BAND_MAX_ENTRIES:
+        band_k, band_m = _upper_band(K, p), _upper_band(M, p)
+
+        def above(sigma: float) -> bool:
+            try:
+                scipy.linalg.cholesky_banded(sigma * band_m - band_k, lower=False, check_finite=False)
+            except np.linalg.LinAlgError:
+                return False
+            return True
+    else:
+
+        def above(sigma: float) -> bool:
+            return ldl_pivots_positive(scipy.sparse.csr_array(sigma * M - K))
+
+    high = 2.0 * low
+    while not above(high):
+        low, high = high, 2.0 * high
+    while high - low > _BISECTION_RTOL * high:
+        mid = 0.5 * (low + high)
+        if above(mid):
+            high = mid
+        else:
+            low = mid
+    return high
+
+
 def stability_limit(structure: Structure) -> float:
     """Largest stable CDM step 2/ω_max [s] of ``structure``.
+
+    For a dense structure ω_max comes from all the eigenvalues of K φ = ω² M φ.
+    For a sparse one no eigenvalue is computed: ω²_max is bracketed by Sylvester's
+    law of inertia — σ > ω²_max exactly when σ M − K is positive definite, which
+    a band Cholesky factorisation of σ M − K decides in O(n × bandwidth²)
+    (after a reverse Cuthill–McKee reordering; a sparse LDLᵀ when the band is
+    still too wide) — starting from the Rayleigh quotient max K_ii/M_ii ≤ ω²_max,
+    doubling to a certified upper end and bisecting to a relative width of 1e-10.
+    The certified upper end is used, so the limit is never above the true one
+    and below it by at most 5e-11 relative. (Lanczos iteration, ``eigsh``, is
+    slow here: the top of a long chain's spectrum is tightly clustered.)
 
     Parameters
     ----------
@@ -84,11 +184,21 @@ def stability_limit(structure: Structure) -> float:
 
     Examples
     --------
-    >>> from stst.structure import paper_frame
+    >>> from stst.structure import paper_frame, uniform_shear_frame
     >>> round(stability_limit(paper_frame()), 5)
     0.02785
+    >>> round(stability_limit(uniform_shear_frame(100_000, 1000.0, 1e6, damping_ratio=0.0)), 6)   # ≈ 2/(2√(k/m))
+    0.031623
     """
-    omega_max = float(modes(structure).omega.max())
+    if structure.is_sparse:
+        lam = (
+            _largest_sparse_eigenvalue(structure.K, structure.M)
+            if structure.n_dof > 1
+            else float(structure.K.diagonal()[0] / structure.M.diagonal()[0])
+        )
+        omega_max = float(np.sqrt(max(lam, 0.0)))
+    else:
+        omega_max = float(modes(structure).omega.max())
     return np.inf if omega_max == 0 else 2.0 / omega_max
 
 
@@ -124,6 +234,62 @@ def period_error(omega: float, dt: float) -> float:
     return float(x / np.arcsin(x) - 1.0)
 
 
+class SparseInverse:
+    """A⁻¹ of a sparse symmetric positive definite A, factorised once and applied as ``A_inv @ r``.
+
+    A diagonal A is kept as the reciprocal of its diagonal (one multiplication
+    per DOF); any other A is factorised by SuperLU (``splu``) with a symmetric
+    minimum-degree ordering and no pivoting — an LDLᵀ factorisation, stable
+    because A is positive definite — and each product is two sparse triangular
+    solves, O(nonzeros of the factor): for a banded A, O(n × bandwidth).
+
+    Parameters
+    ----------
+    A : scipy.sparse matrix, shape (n, n)
+
+    Examples
+    --------
+    >>> import numpy as np, scipy.sparse as sp
+    >>> inv = SparseInverse(sp.csr_array(np.array([[4.0, 1.0], [1.0, 3.0]])))
+    >>> (inv @ np.array([5.0, 4.0])).round(12).tolist(), inv.diagonal
+    ([1.0, 1.0], False)
+    >>> SparseInverse(sp.diags_array([2.0, 4.0])) @ np.array([1.0, 1.0])
+    array([0.5 , 0.25])
+    """
+
+    def __init__(self, A: object):
+        A = scipy.sparse.csr_array(A, dtype=float)
+        self.A = A
+        self.shape = A.shape
+        coo = A.tocoo()
+        self.diagonal = bool(np.all(coo.row == coo.col))
+        if self.diagonal:
+            self.reciprocal = 1.0 / A.diagonal()
+            self._lu = None
+        else:
+            self.reciprocal = None
+            self._lu = scipy.sparse.linalg.splu(
+                A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+            )
+
+    def __matmul__(self, r: np.ndarray) -> np.ndarray:
+        if self.diagonal:
+            return self.reciprocal * r if np.ndim(r) == 1 else self.reciprocal[:, None] * r
+        return self._lu.solve(np.asarray(r, dtype=float))
+
+
+def _cdm_matrices(M: object, C: object, K: object, dt: float) -> tuple:
+    """A = M/Δt² + C/(2Δt), B = K − 2M/Δt², D = M/Δt² − C/(2Δt); CSR arrays when any input is sparse."""
+    if any(scipy.sparse.issparse(x) for x in (M, C, K)):
+        M, C, K = (scipy.sparse.csr_array(x, dtype=float) for x in (M, C, K))
+        return (
+            scipy.sparse.csr_array(M / dt**2 + C / (2 * dt)),
+            scipy.sparse.csr_array(K - 2 * M / dt**2),
+            scipy.sparse.csr_array(M / dt**2 - C / (2 * dt)),
+        )
+    return M / dt**2 + C / (2 * dt), K - 2 * M / dt**2, M / dt**2 - C / (2 * dt)
+
+
 def cdm_coefficients(M: np.ndarray, C: np.ndarray, K: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
     """Precompute the CDM update matrices for step ``dt``.
 
@@ -132,7 +298,9 @@ def cdm_coefficients(M: np.ndarray, C: np.ndarray, K: np.ndarray, dt: float) -> 
 
     Parameters
     ----------
-    M, C, K : numpy.ndarray, shape (n, n)
+    M, C, K : numpy.ndarray or scipy.sparse matrix, shape (n, n)
+        When any is sparse, ``A_inv`` is a :class:`SparseInverse` (A factorised
+        once) and B, D are ``scipy.sparse.csr_array``.
     dt : float
 
     Returns
@@ -146,8 +314,10 @@ def cdm_coefficients(M: np.ndarray, C: np.ndarray, K: np.ndarray, dt: float) -> 
     >>> float(A_inv[0, 0]), float(B[0, 0]), float(D[0, 0])
     (0.25, -4.0, 4.0)
     """
-    A = M / dt**2 + C / (2 * dt)
-    return np.linalg.inv(A), K - 2 * M / dt**2, M / dt**2 - C / (2 * dt)
+    A, B, D = _cdm_matrices(M, C, K, dt)
+    if scipy.sparse.issparse(A):
+        return SparseInverse(A), B, D
+    return np.linalg.inv(A), B, D
 
 
 def cdm_step(
@@ -158,7 +328,8 @@ def cdm_step(
     Parameters
     ----------
     A_inv, B, D : numpy.ndarray, shape (n, n)
-        From :func:`cdm_coefficients`.
+        From :func:`cdm_coefficients` (a :class:`SparseInverse` and CSR arrays
+        for a sparse structure: the step then costs O(nonzeros)).
     d, d_prev : numpy.ndarray, shape (n,)
         d_i and d_{i−1}.
     force : numpy.ndarray, shape (n,)
@@ -175,7 +346,15 @@ def cdm_step(
     >>> cdm_step(*co, np.array([1.0]), np.array([1.0]), np.zeros(1))   # (2 - ω²Δt²) d - d
     array([0.99])
     """
+    if isinstance(A_inv, SparseInverse):
+        return A_inv @ (force - B @ d - D @ d_prev)
     return matvec(A_inv, force - matvec(B, d) - matvec(D, d_prev))
+
+
+def _solve_mass(M: object, rhs: np.ndarray) -> np.ndarray:
+    if scipy.sparse.issparse(M):
+        return SparseInverse(M) @ rhs
+    return np.linalg.solve(M, rhs)
 
 
 def cdm_start(
@@ -187,7 +366,7 @@ def cdm_start(
 
     Parameters
     ----------
-    M, C, K : numpy.ndarray, shape (n, n)
+    M, C, K : numpy.ndarray or scipy.sparse matrix, shape (n, n)
     dt : float
     d0, v0 : numpy.ndarray, shape (n,)
         Initial displacement [m] and velocity [m/s].
@@ -206,7 +385,7 @@ def cdm_start(
     >>> float(a0[0]), round(float(d_m1[0]), 6)
     (-1.0, 0.995)
     """
-    a0 = np.linalg.solve(M, force0 - C @ v0 - K @ d0)
+    a0 = _solve_mass(M, force0 - C @ v0 - K @ d0)
     return d0 - dt * v0 + 0.5 * dt**2 * a0, a0
 
 
@@ -254,7 +433,8 @@ class CentralDifference:
     Parameters
     ----------
     structure : Structure
-        The numerical substructure.
+        The numerical substructure, dense or sparse (then each step costs
+        O(nonzeros), see :class:`SparseInverse`).
     dt : float
         Integration step Δt [s], below the stability limit 2/ω_max.
 
@@ -455,7 +635,8 @@ def response(
     method : {'cdm', 'exact'}
         ``'cdm'``: the paper's explicit CDM (Eqs. 2–4) with its start-up;
         ``'exact'``: the exact solution for loads varying linearly between samples
-        (state-space matrix exponential), an independent reference.
+        (state-space matrix exponential), an independent reference (dense: a
+        sparse structure is densified, up to 2000 DOFs).
 
     Returns
     -------
@@ -477,4 +658,10 @@ def response(
     fe = np.zeros_like(ag) if fe is None else check_finite_array("fe", fe, shape=(ag.size,))
     if method == "cdm":
         return _cdm_response(structure, ag, fe, dt)
+    if structure.is_sparse:  # the matrix exponential is dense: only for a small sparse structure
+        if structure.n_dof > 2000:
+            raise ParameterError(
+                "method", "'cdm' for a sparse structure of more than 2000 DOFs", Described("'exact'")
+            )
+        structure = structure.dense()
     return _exact_response(structure, ag, fe, dt)

@@ -26,9 +26,18 @@ def bench(
     seconds: Annotated[float, typer.Option(help="Simulated time per case [s].")] = 5.0,
     repeat: Annotated[int, typer.Option(help="Repetitions; the fastest is reported.")] = 3,
     json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    ns: Annotated[
+        bool | None,
+        typer.Option(
+            "--ns/--no-ns",
+            help="Also time the paper's whole STST (compiled vs wall time and vs the Python loop) and the "
+            "numerical substructure alone (compiled CDM vs OpenSees, large sparse frames); some 40 s. "
+            "On by default when no --case is given.",
+        ),
+    ] = None,
 ) -> None:
     """Time the CDM, table, specimens and the whole STST/STT loops (samples/s, real-time factor)."""
-    from stst.bench import run_benchmarks
+    from stst.bench import loop_benchmarks, ns_benchmarks, run_benchmarks
 
     columns = (TextColumn("benchmarks"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
     with collect_warnings() as caught, Progress(*columns, console=stderr_console(), transient=True) as bar:
@@ -39,9 +48,16 @@ def bench(
             repeat=repeat,
             progress=lambda done, total: bar.update(task, completed=done, total=total),
         )
+        ns_results = loop_results = None
+        if ns if ns is not None else not case:
+            bar.update(task, description="the paper's STST, 60 s")
+            loop_results = loop_benchmarks(repeat=repeat)
+            bar.update(task, description="numerical substructure")
+            ns_results = ns_benchmarks(repeat=repeat)
     print_warnings(caught)
     if json:
-        print_json({"seconds_simulated": seconds, "repeat": repeat, "benchmarks": rows})
+        extra = {**(loop_results or {}), **(ns_results or {})}
+        print_json({"seconds_simulated": seconds, "repeat": repeat, "benchmarks": rows, **extra})
         return
     table = Table(title=f"stst bench: {seconds:g} s simulated per case, best of {repeat}")
     for col in ("case", "what", "samples/s", "× real time"):
@@ -51,3 +67,68 @@ def bench(
             r["case"], r["description"], f"{r['samples_per_s']:,.0f}", f"{r['real_time_factor']:.1f}"
         )
     stdout_console().print(table)
+    if loop_results is not None:
+        stdout_console().print(_loop_table(loop_results))
+    if ns_results is not None:
+        stdout_console().print(_ns_table(ns_results))
+
+
+def _loop_table(results: dict) -> Table:
+    table = Table(title="the paper's STST, 60 s (TVCM-VPF, 4 linear tanks on the measurement table × 6)")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_column("target", justify="right")
+
+    def show(value: object, fmt: str) -> str:
+        return "n/a" if value is None else format(value, fmt)
+
+    table.add_row("× real time, compiled loop", show(results["realtime_factor"], ".0f"), "≥ 1000")
+    table.add_row(
+        "× real time, shallow-water tank (40 cells)",
+        show(results["realtime_factor_shallow_water"], ".1f"),
+        "≥ 200",
+    )
+    table.add_row("compiled vs Python loop, speed-up", show(results["speedup_vs_reference"], ".0f"), "")
+    table.add_row(
+        "compiled vs Python loop, largest difference",
+        show(results["fast_vs_reference_max_rel_diff"], ".1e"),
+        "≤ 1e-12",
+    )
+    if results.get("loop_note"):
+        table.add_row("note", results["loop_note"], "")
+    return table
+
+
+def _ns_table(results: dict) -> Table:
+    table = Table(title="numerical substructure alone (compiled CDM)")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_column("target", justify="right")
+
+    def show(value: object, fmt: str) -> str:
+        return "n/a" if value is None else format(value, fmt)
+
+    table.add_row(
+        "time vs OpenSees CentralDifference (paper frame, El Centro, 1/2048 s)",
+        show(results["ns_time_ratio_vs_opensees"], ".3f"),
+        "≤ 0.1",
+    )
+    table.add_row(
+        "max relative roof difference vs OpenSees",
+        show(results["ns_max_rel_diff_vs_opensees"], ".1e"),
+        "≤ 1e-8",
+    )
+    table.add_row(
+        f"step of a {results['large_ns_dofs'] or 10_000:,}-DOF sparse frame [µs]",
+        show(results["large_ns_step_us"], ".1f"),
+        "",
+    )
+    table.add_row(
+        "largest frame stepping under 1/1024 s [DOFs]",
+        show(results["large_ns_max_realtime_dofs"], ","),
+        "≥ 100,000",
+    )
+    for key in ("ns_note", "large_ns_note"):
+        if results.get(key):
+            table.add_row("note", results[key], "")
+    return table
