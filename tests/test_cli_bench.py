@@ -33,6 +33,8 @@ def test_bench_json_adds_the_numerical_substructure_keys_at_the_top(monkeypatch)
 
     fake = dict.fromkeys(stst.bench.NS_KEYS, 1.0) | {"ns_note": None, "large_ns_note": None}
     monkeypatch.setattr(stst.bench, "ns_benchmarks", lambda repeat=3, search=True: fake)
+    loop = dict.fromkeys(stst.bench.LOOP_KEYS, 2.0) | {"loop_note": None}
+    monkeypatch.setattr(stst.bench, "loop_benchmarks", lambda repeat=3: loop)
     args = ["bench", "--case", "cdm", "--seconds", "0.05", "--repeat", "1", "--json"]
     plain = json.loads(CliRunner().invoke(app, args).stdout)
     assert not set(stst.bench.NS_KEYS) & set(plain)
@@ -40,9 +42,11 @@ def test_bench_json_adds_the_numerical_substructure_keys_at_the_top(monkeypatch)
     assert out.exit_code == 0, out.output
     data = json.loads(out.stdout)
     assert {k: data[k] for k in stst.bench.NS_KEYS} == dict.fromkeys(stst.bench.NS_KEYS, 1.0)
+    assert {k: data[k] for k in stst.bench.LOOP_KEYS} == dict.fromkeys(stst.bench.LOOP_KEYS, 2.0)
     assert [r["case"] for r in data["benchmarks"]] == ["cdm"]
     table = CliRunner().invoke(app, ["bench", "--case", "cdm", "--seconds", "0.05", "--repeat", "1", "--ns"])
     assert table.exit_code == 0 and "largest frame stepping under 1/1024 s" in table.stdout
+    assert "× real time, compiled loop" in table.stdout
 
 
 def test_realtime_search_brackets_the_largest_frame(monkeypatch):
