@@ -56,6 +56,7 @@ import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
 from stst.arith import matvec
+from stst.discretise import foh_matrices
 from stst.errors import (
     Described,
     ParameterError,
@@ -575,27 +576,19 @@ class Response:
 
 
 def _exact_response(structure: Structure, ag: np.ndarray, fe: np.ndarray, dt: float) -> Response:
-    # State x = [d, v]; ẋ = A x + Bu u with u = [a_g, f_E] varying linearly over each step
-    # (first-order hold). The augmented exponential gives the exact discrete map.
+    # State x = [d, v]; ẋ = A x + Bu u with u = [a_g, f_E] varying linearly over each step:
+    # the exact first-order-hold map of stst.discretise.
     n = structure.n_dof
     Minv = np.linalg.inv(structure.M)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ structure.K, -Minv @ structure.C]])
     Bu = np.zeros((2 * n, 2))
     Bu[n:, 0] = -structure.influence
     Bu[n:, 1] = -Minv @ structure.interface_vector
-    size = 2 * n + 4
-    aug = np.zeros((size, size))
-    aug[: 2 * n, : 2 * n] = A * dt
-    aug[: 2 * n, 2 * n : 2 * n + 2] = Bu * dt
-    aug[2 * n : 2 * n + 2, 2 * n + 2 :] = np.eye(2)
-    E = scipy.linalg.expm(aug)
-    Phi = E[: 2 * n, : 2 * n]
-    G1 = E[: 2 * n, 2 * n : 2 * n + 2]  # response to u held at its start value ...
-    G2 = E[: 2 * n, 2 * n + 2 :]  # ... plus the ramp (u_{k+1} - u_k) / dt · τ
+    Phi, G0, G1 = foh_matrices(A, Bu, dt)
     u = np.column_stack([ag, fe])
     x = np.zeros((ag.size, 2 * n))
     for k in range(ag.size - 1):
-        x[k + 1] = Phi @ x[k] + G1 @ u[k] + G2 @ (u[k + 1] - u[k])
+        x[k + 1] = Phi @ x[k] + G0 @ u[k] + G1 @ u[k + 1]
     d, v = x[:, :n], x[:, n:]
     a = -(d @ (Minv @ structure.K).T + v @ (Minv @ structure.C).T) + u @ Bu[n:].T
     return Response(np.arange(ag.size) * dt, d, v, a, ag)
