@@ -537,7 +537,9 @@ def loop_benchmarks(repeat: int = 3) -> dict:
             result["loop_note"] = "numba is not installed: pip install 'stst[fast]'"
             return result
         compiled = _paper_stst(paper_specimen(), "compiled")
-        compiled.run(ground, duration=min(1.0, LOOP_SECONDS))  # compile (or load the cache) outside the timing
+        compiled.run(
+            ground, duration=min(1.0, LOOP_SECONDS)
+        )  # compile (or load the cache) outside the timing
         fast_seconds, fast = _best_run(compiled, ground, repeat)
         slow_seconds, slow = _best_run(_paper_stst(paper_specimen(), "python"), ground, 1)
     result["realtime_factor"] = LOOP_SECONDS / fast_seconds

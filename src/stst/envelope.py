@@ -14,7 +14,7 @@ real-time controller use the very same check and ramp:
 * :class:`TableLimits` — the envelope (each limit optional) and the ramp;
 * :meth:`TableLimits.check` — the first limit a sample violates, as a :class:`Trip`;
 * :func:`ramp_to_rest` — the command (d, v, a) from the last command to rest;
-* :func:`follow_ramp` — a table (and its controller) driven along that ramp;
+* :func:`follow_ramp` — a transfer system driven along that ramp;
 * :func:`run_status` — how a run ended, as every loop records it.
 
 The ramp, from the last command (d_c, v_c) at the trip:
@@ -343,44 +343,33 @@ def ramp_to_rest(
     return d, v, a
 
 
-def follow_ramp(table, controller, ramp, measurement, load: float, respond) -> None:
-    """Drive ``table`` along ``ramp``, one controller sample per ramp sample.
+def follow_ramp(transfer, ramp, load: float, respond) -> None:
+    """Drive a transfer system (:mod:`stst.transfer`) along ``ramp``, one sample per ramp sample.
 
     Parameters
     ----------
-    table : ShakingTable or IdealTable
-        A servo table (``step(u, reaction)``, with ``controller``) or an ideal
-        one (``follow(d, v, a)``, ``controller`` None).
-    controller : PIDController or TVCController or None
-        The table's controller.
+    transfer : ServoTransfer or IdealTable
+        ``command(target, reaction) -> (measurement, valve)``.
     ramp : tuple of numpy.ndarray
         ``(d, v, a)`` from :func:`ramp_to_rest`.
-    measurement : TableMeasurement
-        The table's measurement when the ramp starts.
     load : float
-        The reaction on the table then [N].
+        The reaction on the table when the ramp starts [N].
     respond : callable
         ``respond(k, command, valve, measurement) -> table_load`` after the
-        ramp's k-th sample (``command`` the (d, v, a) given, ``valve`` the drive
-        [V], 0 for an ideal table); it returns the reaction on the table [N] for
-        the next sample.
+        ramp's k-th sample; it returns the reaction on the table [N] for the
+        next sample.
 
     Examples
     --------
     >>> from stst.ideal_table import IdealTable
     >>> ramp = ramp_to_rest(0.0, 0.1, TableLimits(settle_s=0.0), fs=100.0)
     >>> seen = []
-    >>> follow_ramp(IdealTable(100.0), None, ramp, None, 0.0, lambda k, c, u, m: seen.append(m.displacement) or 0.0)
+    >>> follow_ramp(IdealTable(100.0), ramp, 0.0, lambda k, c, u, m: seen.append(m.displacement) or 0.0)
     >>> round(float(seen[-1]), 4)
     0.0025
     """
     for k, command in enumerate(zip(*ramp, strict=True)):
-        if controller is None:
-            valve = 0.0
-            measurement = table.follow(*command)
-        else:
-            valve = controller.step(command, measurement)
-            measurement = table.step(valve, load)
+        measurement, valve = transfer.command(command, load)
         load = respond(k, command, valve, measurement)
 
 

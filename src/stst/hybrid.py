@@ -60,6 +60,7 @@ from stst.results import Result, SignalGroup, kinematic_signals
 from stst.specimens import Scaled, Specimen
 from stst.structure import Structure
 from stst.table import check_carried_mass, check_payload
+from stst.transfer import transfer_system
 
 __all__ = ["HybridTest", "physical_forces"]
 
@@ -175,6 +176,7 @@ class HybridTest:
             if not allow_unstable:
                 check_closed_loop_stability(table, controller)
         self.integrator = CentralDifference(structure, dt)
+        self.transfer = transfer_system(table, controller)
         if self.engine == "compiled":
             self._compiled()  # refused now rather than at run time
 
@@ -250,7 +252,7 @@ class HybridTest:
             target, command, measured, true, valve, force = (
                 x[: last + 1] for x in (target, command, measured, true, valve, force)
             )
-            if not self.ideal:
+            if not self.transfer.immediate:
                 target[-1], command[-1] = target[-2], command[-2]
             response, fed_back = response[:, : i + 1], fed_back[: i + 1]
             ag_slow, vg_slow, dg_slow = ag_slow[: i + 1], vg_slow[: i + 1], dg_slow[: i + 1]
@@ -304,24 +306,24 @@ class HybridTest:
         target, command, measured, true, valve, force, response, fed_back = signals
         g_a, g_v, g_d, c_a, c_v, c_d, ag_slow = grounds
         total = target.shape[0]
-        table, controller, specimen, cdm = self.table, self.controller, self.specimen, self.integrator
-        table.reset()
-        if controller is not None:
-            controller.reset()
+        transfer, specimen, cdm = self.transfer, self.specimen, self.integrator
+        transfer.reset()
         specimen.reset(1.0 / fs)
         cdm.reset()
-        if self.ideal:  # at rest with the ground at t_0
+        # a transfer system that is at the commanded state at once (an ideal table) is commanded
+        # for the samples tau = T ... dt and starts at rest with the ground at t_0; one that holds
+        # each command over its sample (a servo table) is commanded at tau = 0 ... dt - T
+        shift = 1 if transfer.immediate else 0
+        if transfer.immediate:
             target[0] = command[0] = g_d[0], g_v[0], g_a[0]
-            meas = table.follow(*command[0])
+            meas, _ = transfer.command(command[0])
         else:
-            meas = table.measurement
+            meas = transfer.measurement
         self._measure(specimen, meas, 0, measured, true, force)
         pending = deque([(0.0, 0.0, 0.0)] * self.latency_samples)
-        # an ideal table is at the commanded state at tau = T ... dt; a servo table is
-        # commanded at tau = 0 ... dt - T and reaches the next sample one period later
-        offsets = np.arange(1, n + 1) / fs if self.ideal else np.arange(n) / fs
+        offsets = np.arange(shift, n + shift) / fs
 
-        limits = getattr(table, "limits", None)
+        limits = getattr(self.table, "limits", None)
         watched = limits is not None and limits.watched
         trip: Trip | None = None
         status = "ok"
@@ -335,18 +337,14 @@ class HybridTest:
             rd, rv, ra = profile_at(self.profile, targets, dt, offsets)
             ld, lv, la = profile_at(self.profile, targets, dt, offsets + lead) if lead else (rd, rv, ra)
             for k in range(n):
-                j = i * n + k + (1 if self.ideal else 0)  # sample the command is for
+                j = i * n + k + shift  # sample the command is for
                 target[j] = rd[k] + g_d[j], rv[k] + g_v[j], ra[k] + g_a[j]
                 cmd = (ld[k] + c_d[j], lv[k] + c_v[j], la[k] + c_a[j])
                 if self.latency_samples:
                     pending.append(cmd)
                     cmd = pending.popleft()
                 command[j] = cmd
-                if self.ideal:
-                    meas = table.follow(*cmd)
-                else:
-                    valve[j] = controller.step(cmd, meas)
-                    meas = table.step(valve[j], force[i * n + k, 2])
+                meas, valve[j] = transfer.command(cmd, force[i * n + k, 2])
                 m = i * n + k + 1
                 self._measure(specimen, meas, m, measured, true, force)
                 if watched:
@@ -365,7 +363,7 @@ class HybridTest:
             target, command, measured, true, valve, force = (
                 padded_rows(x, size) for x in (target, command, measured, true, valve, force)
             )
-            first = last if not self.ideal else last + 1  # where the ramp's first command goes
+            first = last + shift  # where the ramp's first command goes
 
             def respond(r, cmd, u, meas):
                 command[first + r] = target[first + r] = cmd
@@ -373,9 +371,9 @@ class HybridTest:
                 self._measure(specimen, meas, last + r + 1, measured, true, force)
                 return force[last + r + 1, 2]
 
-            follow_ramp(table, controller, ramp, meas, force[last, 2], respond)
+            follow_ramp(transfer, ramp, force[last, 2], respond)
             last = size - 1
-        elif status == "ok" and not self.ideal:
+        elif status == "ok" and not transfer.immediate:
             target[-1] = target[-2]
             command[-1] = command[-2]
         return (target, command, measured, true, valve, force, response, fed_back), status, trip, last, i

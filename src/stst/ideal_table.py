@@ -49,6 +49,9 @@ class IdealTable:
     0.3
     """
 
+    immediate = True
+    """The table is at the commanded state at the sample it is commanded for (see :mod:`stst.transfer`)."""
+
     def __init__(self, fs: float, derivatives: str = "commanded", limits: TableLimits | None = None):
         self.fs = check_positive("fs", fs)
         self.dt = 1.0 / self.fs
@@ -66,6 +69,29 @@ class IdealTable:
     def measurement(self) -> TableMeasurement:
         """The motion at the current sample."""
         return self._measurement
+
+    def command(self, target, reaction: float = 0.0) -> tuple[TableMeasurement, float]:
+        """The transfer-system interface (:mod:`stst.transfer`): follow ``target``; no valve, no reaction.
+
+        Parameters
+        ----------
+        target : sequence of 3 floats
+            Commanded d [m], v [m/s], a [m/s²].
+        reaction : float
+            Ignored: nothing moves an ideal table off its command.
+
+        Returns
+        -------
+        measurement : TableMeasurement
+        valve : float
+            0.0.
+
+        Examples
+        --------
+        >>> IdealTable(fs=100.0).command((0.01, 0.2, 3.0))[0].true_velocity
+        0.2
+        """
+        return self.follow(*target), 0.0
 
     def follow(self, d: float, v: float, a: float) -> TableMeasurement:
         """Move to the commanded state of the next sample and return it.

@@ -50,6 +50,7 @@ from stst.results import Result, SignalGroup, kinematic_signals
 from stst.specimens import LinearTLD, Specimen
 from stst.structure import Structure
 from stst.table import check_carried_mass, check_payload
+from stst.transfer import ServoTransfer
 
 __all__ = ["structure_with_tld", "StructureSpecimen", "shaking_table_test", "coupled_simulation"]
 
@@ -281,6 +282,7 @@ def _stt_python(specimen, table, controller, arrays, progress):
     """The STT's reference loop: the blocks' own methods, sample by sample."""
     command, measured, true, valve, shear, disp, acc = arrays
     structure, fs, total = specimen.structure, table.fs, command.shape[0]
+    transfer = ServoTransfer(table, controller)
     limits = getattr(table, "limits", None)
     watched = limits is not None and limits.watched
     trip = None
@@ -304,8 +306,7 @@ def _stt_python(specimen, table, controller, arrays, progress):
             break
         if k == total - 1:
             break
-        valve[k] = controller.step(tuple(command[k]), meas)
-        meas = table.step(valve[k], shear[k])
+        meas, valve[k] = transfer.command(tuple(command[k]), shear[k])
         if progress is not None and k % 256 == 0:
             progress(k, total - 1)
     if trip is not None:  # the interlock ramps the command from its last value to rest
@@ -322,7 +323,7 @@ def _stt_python(specimen, table, controller, arrays, progress):
             record(last + r + 1, meas)
             return shear[last + r + 1]
 
-        follow_ramp(table, controller, ramp, meas, shear[last], respond)
+        follow_ramp(transfer, ramp, shear[last], respond)
         command[-1] = command[-2]
     elif status != "ok":
         command, measured, true, valve, shear, disp, acc = (

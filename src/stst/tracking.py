@@ -34,6 +34,7 @@ import numpy as np
 
 from stst.envelope import follow_ramp, padded_rows, ramp_to_rest, run_status
 from stst.errors import Described, ParameterError, check_finite_array
+from stst.transfer import ServoTransfer
 
 __all__ = ["TrackingResult", "track"]
 
@@ -138,19 +139,18 @@ def track(
         force = np.zeros(n)
     else:
         force = check_finite_array("reaction_force_n", reaction_force_n, shape=(n,))
-    from stst.control import check_closed_loop_stability, check_same_rate
+    from stst.control import check_closed_loop_stability
 
-    check_same_rate(table, controller)
+    transfer = ServoTransfer(table, controller)  # refuses a controller at another rate
     if not allow_unstable:
         check_closed_loop_stability(table, controller)
-    table.reset()
-    controller.reset()
+    transfer.reset()
     limits = getattr(table, "limits", None)
     watched = limits is not None and limits.watched
     ref = np.stack([d_ref, v_ref, a_ref], axis=1)
     out = np.empty((n, 7))
-    meas = table.measurement
-    step_table, step_ctrl = table.step, controller.step
+    meas = transfer.measurement
+    command = transfer.command
     trip, status, last = None, "ok", n - 1
     for k in range(n):
         out[k, :6] = meas
@@ -159,9 +159,7 @@ def track(
         if trip is not None or not math.isfinite(meas.true_displacement):
             last, status = k, "diverged" if trip is None else "aborted"
             break
-        u = step_ctrl((d_ref[k], v_ref[k], a_ref[k]), meas)
-        out[k, 6] = u
-        meas = step_table(u, force[k])
+        meas, out[k, 6] = command((d_ref[k], v_ref[k], a_ref[k]), force[k])
     if trip is not None:  # the interlock ramps the reference from its last value to rest
         trip = trip.at(last / table.fs)
         ramp = ramp_to_rest(d_ref[last - 1], v_ref[last - 1], limits, table.fs)
@@ -174,7 +172,7 @@ def track(
             out[last + r + 1, :6] = meas
             return 0.0
 
-        follow_ramp(table, controller, ramp, meas, 0.0, respond)
+        follow_ramp(transfer, ramp, 0.0, respond)
         ref[-1], out[-1, 6] = ref[-2], 0.0
     elif status != "ok":
         ref, out = ref[: last + 1], out[: last + 1]
