@@ -211,3 +211,32 @@ def test_the_stt_on_the_compiled_loop(gains, limits):
     ]
     assert runs[1].summary["status"] == ("ok" if limits is None else "aborted")
     assert_same_stt(*runs)
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_the_shallow_water_tank_on_the_compiled_loop(substeps):
+    # a shallow tank (h/L = 0.075) strongly enough driven to break: the nonlinear branch is covered
+    from stst.specimens import ShallowWaterTLD, Tank
+
+    tank = ShallowWaterTLD(Tank(0.4, 0.3, 0.03), n_cells=24, substeps=substeps, breaking_threshold=0.2)
+    specimen = Scaled(Replicated(tank, 4), 6.0)
+    python, compiled = both(paper_frame(), specimen, paper_table(), tvc(), dt=1 / 1024)
+    assert_same(python, compiled)
+
+
+def test_a_shallow_water_tank_beyond_its_courant_limit_is_refused_the_same_way():
+    # cells so fine that the wave speed alone uses 0.895 of the Courant number: the water's own
+    # velocity then takes it past 1 during the run, and both loops refuse with the same message
+    from stst.errors import StabilityError
+    from stst.specimens import ShallowWaterTLD, Tank
+
+    probe = ShallowWaterTLD(Tank(0.4, 0.3, 0.03))
+    cells = int(0.4 / (probe.breaking_frequency_factor * probe.celerity / FS / 0.895))
+    errors = []
+    for engine in ("python", "compiled"):
+        tank = ShallowWaterTLD(Tank(0.4, 0.3, 0.03), n_cells=cells)
+        test = HybridTest(paper_frame(), tank, IdealTable(FS), dt=1 / 1024, engine=engine)
+        with pytest.raises(StabilityError, match="Courant number") as caught:
+            test.run(GROUND)
+        errors.append(str(caught.value))
+    assert errors[0] == errors[1]

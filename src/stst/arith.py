@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["matvec", "dot", "foh_update"]
+__all__ = ["matvec", "dot", "total", "foh_update"]
 
 
 def matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -57,6 +57,19 @@ def dot(row: np.ndarray, x: np.ndarray) -> float:
     if row.size == 0:
         return 0.0
     return float(np.cumsum(row * x)[-1])
+
+
+def total(x: np.ndarray) -> float:
+    """The sum of ``x`` from its first term to its last (0.0 when empty); numpy's sum is pairwise.
+
+    Examples
+    --------
+    >>> total(np.array([1e16, 1.0, -1e16]))
+    0.0
+    """
+    if x.size == 0:
+        return 0.0
+    return float(np.cumsum(x)[-1])
 
 
 def foh_update(

@@ -494,7 +494,7 @@ def loop_benchmarks(repeat: int = 3) -> dict:
       fs = 2048 Hz) under a seeded synthetic motion, over the wall time of ``HybridTest.run``
       (compiled loop, compilation excluded, best of ``repeat``). Target ≥ 1000.
     * ``realtime_factor_shallow_water`` — the same with the shallow-water tank on 40 cells
-      (which has no compiled kernel yet: the Python loop runs it). Target ≥ 200.
+      (compiled too). Target ≥ 200.
     * ``speedup_vs_reference`` — wall time of the Python reference loop over the compiled one on
       the paper's run; ``fast_vs_reference_max_rel_diff`` — the largest difference of any signal
       between the two, relative to the signal's peak. Target ≤ 1e-12.
@@ -504,8 +504,7 @@ def loop_benchmarks(repeat: int = 3) -> dict:
     Parameters
     ----------
     repeat : int
-        Repetitions of the compiled runs; the fastest is kept (the reference and the
-        shallow-water runs are timed once).
+        Repetitions of the compiled runs; the fastest is kept (the reference run is timed once).
 
     Returns
     -------
@@ -530,7 +529,9 @@ def loop_benchmarks(repeat: int = 3) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         shallow = paper_measurement_table(ShallowWaterTLD(paper_tank(), n_cells=40), subtract_shells=True)
-        seconds, _ = _best_run(_paper_stst(shallow, "auto"), ground, 1)
+        shallow_test = _paper_stst(shallow, "auto")
+        shallow_test.run(ground, duration=min(1.0, LOOP_SECONDS))  # compile outside the timing
+        seconds, _ = _best_run(shallow_test, ground, repeat)
         result["realtime_factor_shallow_water"] = LOOP_SECONDS / seconds
         result["loop_seconds_shallow_water"] = seconds
         if numba_or_none() is None:

@@ -37,6 +37,7 @@ __all__ = [
     "STATUS_OK",
     "STATUS_TRIP",
     "STATUS_DIVERGED",
+    "STATUS_ERROR",
     "STATE_SIZE",
     "run_steps",
     "run_ramp",
@@ -53,7 +54,14 @@ S_PID_I, S_PID_D, S_PID_E = 8, 9, 10
 S_LINE_POS, S_PEND_POS = 11, 12
 S_SPEC_FIRST, S_SPEC_A_PREV = 13, 14
 S_WARN, S_WARN_VALUE = 15, 16
-STATE_SIZE = 17
+S_ERROR, S_ERROR_VALUE = 17, 18  # a specimen's refusal: 1 a dry cell, 2 the Courant number above 1
+STATE_SIZE = 19
+STATUS_ERROR = 3
+
+# the shallow-water tank's constants in the specimen parameters (sp), after the 12 of a linear unit
+SP_KIND = 12  # 0 a linear unit, 1 the shallow-water tank
+SW_H, SW_G, SW_DX, SW_SIGMA, SW_BREAK_H, SW_G_BREAK = 13, 14, 15, 16, 17, 18
+SW_LAMBDA_H, SW_LAMBDA_BREAK, SW_C_MAX, SW_SUBSTEPS, SW_DT, SW_RHO_B, SW_CELLS = 19, 20, 21, 22, 23, 24, 25
 
 # profile kinds, in the order of stst.profiles.PROFILES
 P_QUADRATIC, P_CUBIC, P_LINEAR, P_HOLD = 0, 1, 2, 3
@@ -210,6 +218,77 @@ def _ideal_follow(d, v, a, differenced, fs, st):
 
 
 @inline
+def _sw_advance(sx, swork, sp, st, dts, a_mid):
+    """stst.specimens.ShallowWaterTLD._advance on the state sx = (η, u, g_face, λ_face); False on a refusal."""
+    nc = int(sp[SW_CELLS])
+    h, dx = sp[SW_H], sp[SW_DX]
+    eta0, u0, g0_, l0 = 0, nc, 2 * nc + 1, 3 * nc  # offsets of η (nc), u (nc + 1), g_face, λ_face (nc − 1)
+    q0, w0 = 0, nc + 1  # offsets in swork: q (nc + 1), the new u (nc − 1)
+    swork[q0] = 0.0
+    swork[q0 + nc] = 0.0
+    for f in range(1, nc):
+        uf = sx[u0 + f]
+        up = sx[eta0 + f - 1] if uf > 0.0 else sx[eta0 + f]
+        swork[q0 + f] = (h + up) * uf
+    coef = dts * sp[SW_SIGMA] / dx
+    for c in range(nc):
+        sx[eta0 + c] -= coef * (swork[q0 + c + 1] - swork[q0 + c])
+    two_dx, dx2 = 2.0 * dx, dx**2
+    half_dts = 0.5 * dts
+    for j in range(nc - 1):
+        depth = h + 0.5 * (sx[eta0 + j] + sx[eta0 + j + 1])
+        if depth <= 0.0:
+            st[S_ERROR] = 1.0
+            return False
+        breaking = max(abs(sx[eta0 + j]), abs(sx[eta0 + j + 1])) > sp[SW_BREAK_H]
+        g_face = sp[SW_G_BREAK] if breaking else sp[SW_G]
+        lam = sp[SW_LAMBDA_H] / depth + (sp[SW_LAMBDA_BREAK] if breaking else 0.0)
+        f = j + 1
+        ui = sx[u0 + f]
+        second = (sx[u0 + f + 1] - sx[u0 + f]) - (sx[u0 + f] - sx[u0 + f - 1])
+        advection = ui * (sx[u0 + f + 1] - sx[u0 + f - 1]) / two_dx - half_dts * (ui * ui) * second / dx2
+        rhs = -advection - g_face * (sx[eta0 + f] - sx[eta0 + f - 1]) / dx - a_mid
+        swork[w0 + j] = (ui + dts * rhs) / (1.0 + dts * lam)
+        sx[g0_ + j] = g_face
+        sx[l0 + j] = lam
+    peak = 0.0
+    for j in range(nc - 1):
+        sx[u0 + j + 1] = swork[w0 + j]
+    for f in range(nc + 1):
+        peak = max(peak, abs(sx[u0 + f]))
+    courant = (sp[SW_C_MAX] + peak) * dts / dx
+    if courant > 1.0:
+        st[S_ERROR] = 2.0
+        st[S_ERROR_VALUE] = courant
+        return False
+    return True
+
+
+@inline
+def _sw_force(a, sx, swork, sp, st):
+    """stst.specimens.ShallowWaterTLD.step: the water's sub-steps, then its base shear."""
+    nc = int(sp[SW_CELLS])
+    h, dx = sp[SW_H], sp[SW_DX]
+    eta0, u0, g0_, l0 = 0, nc, 2 * nc + 1, 3 * nc
+    if st[S_SPEC_FIRST] == 0.0:
+        a_prev = st[S_SPEC_A_PREV]
+        n = int(sp[SW_SUBSTEPS])
+        dts = sp[SW_DT] / n
+        for i in range(n):
+            if not _sw_advance(sx, swork, sp, st, dts, a_prev + (a - a_prev) * (i + 0.5) / n):
+                return 0.0
+    st[S_SPEC_FIRST] = 0.0
+    st[S_SPEC_A_PREV] = a
+    interior = 0.0
+    for j in range(nc - 1):
+        depth = h + 0.5 * (sx[eta0 + j] + sx[eta0 + j + 1])
+        term = depth * (sx[g0_ + j] * (sx[eta0 + j + 1] - sx[eta0 + j]) + sx[l0 + j] * sx[u0 + j + 1] * dx)
+        interior = term if j == 0 else interior + term
+    walls = dx * a * (h + 0.5 * (sx[eta0] + sx[eta0 + nc - 1]))
+    return sp[SW_RHO_B] * (walls - interior)
+
+
+@inline
 def _specimen(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st, out):
     """Unit (exact FOH state, F = srow·x + dd d + dv v + da a) × n, measurement table, × factor.
 
@@ -219,6 +298,16 @@ def _specimen(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st, out):
     sp = dd, dv, da, n, has_fmt, plate_and_shells, sensor_scale, subtracted, bias,
     shell_true, factor, wave_limit. Writes (fed back, true, table load) into out.
     """
+    if sp[SP_KIND] == 1.0:
+        unit = _sw_force(a, sx, swork, sp, st)
+    else:
+        unit = _linear_unit(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st)
+    _composed(unit, a, sp, out)
+
+
+@inline
+def _linear_unit(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st):
+    """F_unit of a linear unit: exact FOH state, F = srow·x + dd d + dv v + da a."""
     n_state = sx.size
     if st[S_SPEC_FIRST] == 0.0 and n_state > 0:  # stst.arith.foh_update
         a_prev = st[S_SPEC_A_PREV]
@@ -239,6 +328,12 @@ def _specimen(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st, out):
         if abs(-elevation) > sp[11]:
             st[S_WARN] = 1.0
             st[S_WARN_VALUE] = abs(-elevation)
+    return unit
+
+
+@inline
+def _composed(unit, a, sp, out):
+    """× n units, the measurement table, × factor: (fed back, true, table load) into out."""
     force = sp[3] * unit
     if sp[4] != 0.0:
         total = force + sp[5] * a
@@ -367,6 +462,9 @@ def run_steps(
             m = i * n + k + 1
             _measure(m, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, force, spec_out)
             result[5] = j
+            if st[S_ERROR] != 0.0:
+                result[0] = STATUS_ERROR
+                return STATUS_ERROR
             tripped = _check(bounds, st, valve[j]) if watched else -1
             if tripped >= 0 or not math.isfinite(st[S_MEAS + 3] + force[m, 0]):
                 result[1] = m

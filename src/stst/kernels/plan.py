@@ -56,6 +56,9 @@ class SpecimenPlan:
         subtracted, bias, shell_true, factor, wave_limit.
     warns : LinearTLD or None
         The linear tank whose validity warning the loop watches for.
+    state0 : numpy.ndarray or None
+        The unit's state at rest when it is not all zeros (the shallow-water
+        tank's face gravity and damping).
 
     Examples
     --------
@@ -72,6 +75,7 @@ class SpecimenPlan:
     wall: np.ndarray
     params: np.ndarray
     warns: object = None
+    state0: np.ndarray | None = None
 
 
 def _unit_plan(unit, dt: float):
@@ -167,15 +171,13 @@ def specimen_plan(specimen, dt: float) -> SpecimenPlan:
     while isinstance(s, Replicated):
         n *= s.n
         s = s.specimen
+    from stst.specimens import ShallowWaterTLD
+
+    if isinstance(s, ShallowWaterTLD):
+        return _shallow_water_plan(s, dt, factor, fmt, n)
     phi, g0, g1, row, wall, (dd, dv, da), warn = _unit_plan(s, dt)
     wave_limit, warning = (math.inf, None) if warn is None else warn
-    if fmt is None:
-        table = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
-    else:
-        subtracted = fmt.m_top_estimate + (fmt.shell_mass if fmt.subtract_shells else 0.0)
-        shell_true = 0.0 if fmt.subtract_shells else fmt.shell_mass
-        table = (1.0, fmt.m_top + fmt.shell_mass, fmt.sensor_scale, subtracted, fmt.accel_bias, shell_true)
-    params = np.array([dd, dv, da, float(n), *table, factor, wave_limit])
+    params = np.array([dd, dv, da, float(n), *_table_params(fmt), factor, wave_limit, 0.0])
     return SpecimenPlan(
         np.ascontiguousarray(phi, dtype=float),
         np.ascontiguousarray(g0, dtype=float),
@@ -185,6 +187,45 @@ def specimen_plan(specimen, dt: float) -> SpecimenPlan:
         params,
         warning,
     )
+
+
+def _table_params(fmt) -> tuple[float, ...]:
+    """has_fmt, plate_and_shells, sensor_scale, subtracted, bias, shell_true of a measurement table."""
+    if fmt is None:
+        return (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    subtracted = fmt.m_top_estimate + (fmt.shell_mass if fmt.subtract_shells else 0.0)
+    shell_true = 0.0 if fmt.subtract_shells else fmt.shell_mass
+    return (1.0, fmt.m_top + fmt.shell_mass, fmt.sensor_scale, subtracted, fmt.accel_bias, shell_true)
+
+
+def _shallow_water_plan(unit, dt: float, factor: float, fmt, n: int) -> SpecimenPlan:
+    """The shallow-water tank: its constants after the 13 composition parameters, its state (η, u, g, λ)."""
+    limit = unit.max_dt()
+    if dt > limit:  # the same refusal as ShallowWaterTLD.reset
+        unit.reset(dt)
+    tank, cells = unit.tank, unit.n_cells
+    h = tank.depth
+    constants = (
+        h,
+        tank.gravity,
+        unit.dx,
+        unit.sigma,
+        unit.breaking_threshold * h,
+        tank.gravity * unit.breaking_frequency_factor**2,
+        unit._lambda_0 * h,
+        unit.breaking_damping * unit.omega_1,
+        unit.breaking_frequency_factor * unit.celerity,
+        float(unit.substeps),
+        dt,
+        tank.density * tank.width,
+        float(cells),
+    )
+    params = np.array([0.0, 0.0, 0.0, float(n), *_table_params(fmt), factor, math.inf, 1.0, *constants])
+    state0 = np.zeros(4 * cells - 1)
+    state0[2 * cells + 1 : 3 * cells] = tank.gravity
+    state0[3 * cells :] = unit._lambda_0
+    empty = np.zeros(0)
+    return SpecimenPlan(np.zeros((0, 0)), empty, empty, empty, empty, params, None, state0)
 
 
 @dataclass(frozen=True)

@@ -164,6 +164,8 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         np.zeros((max(1, test.latency_samples), 3)),  # commands held by the latency
     )
     cdm_d, cdm_d_prev, line, x, sx, pending = state
+    if spec.state0 is not None:
+        sx = spec.state0.copy()
     swork = np.zeros_like(sx)
     # the kernels take the transposes, so that the products run down contiguous columns
     A_inv, B, D = (np.ascontiguousarray(m.T) for m in (cdm._A_inv, cdm._B, cdm._D))
@@ -191,6 +193,8 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         if progress is not None and status == loop.STATUS_OK and i0 < steps:
             progress(min(i1, steps), steps)
         i0 = i1
+    if status == loop.STATUS_ERROR:
+        _raise_specimen_error(st, 1.0 / test.fs)
     i = int(result[4])
     trip = None
     if status == loop.STATUS_OK:
@@ -222,3 +226,14 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
     if st[loop.S_WARN] != 0.0 and spec.warns is not None:
         spec.warns.warn_validity(float(st[loop.S_WARN_VALUE]), stacklevel=4)
     return (target, command, measured, true, valve, force, response, fed_back), outcome, trip, last, i
+
+
+def _raise_specimen_error(st: np.ndarray, dt: float) -> None:
+    """Raise the error the shallow-water tank's own step raises (stst.specimens.ShallowWaterTLD)."""
+    from stst.errors import Described, StabilityError
+    from stst.kernels import loop
+
+    if st[loop.S_ERROR] == 1.0:
+        raise StabilityError("table motion", "a free surface above the tank bottom", Described("a dry cell"))
+    courant = float(st[loop.S_ERROR_VALUE])
+    raise StabilityError("dt", f"(c + |u|) dt/dx <= 1 during the run (Courant number {courant:.3g})", dt)

@@ -61,6 +61,7 @@ import warnings
 
 import numpy as np
 
+from stst.arith import total
 from stst.errors import Described, ParameterError, StabilityError, check_nonnegative, check_positive
 from stst.specimens.base import ModelValidityWarning, Specimen
 from stst.specimens.tank import Tank, force_ratio, shallow_water_damping
@@ -264,6 +265,6 @@ class ShallowWaterTLD(Specimen):
         self._a_prev = a
         h, eta, u = self.tank.depth, self._eta, self._u
         depth = h + 0.5 * (eta[:-1] + eta[1:])
-        interior = np.sum(depth * (self._g_face * np.diff(eta) + self._lam_face * u[1:-1] * self.dx))
+        interior = total(depth * (self._g_face * np.diff(eta) + self._lam_face * u[1:-1] * self.dx))
         walls = self.dx * a * (h + 0.5 * (eta[0] + eta[-1]))
         return float(self.tank.density * self.tank.width * (walls - interior))
