@@ -169,14 +169,12 @@ class HybridTest:
         self.engine = check_choice("engine", engine, ENGINES)
         check_payload(table, specimen.mass, "specimen")
         check_carried_mass(table, specimen.mass)
-        if not self.ideal:
-            from stst.control import check_closed_loop_stability, check_same_rate
+        self.transfer = transfer_system(table, controller)  # refuses a controller at another rate
+        if not self.ideal and not allow_unstable:
+            from stst.control import check_closed_loop_stability
 
-            check_same_rate(table, controller)
-            if not allow_unstable:
-                check_closed_loop_stability(table, controller)
+            check_closed_loop_stability(table, controller)
         self.integrator = CentralDifference(structure, dt)
-        self.transfer = transfer_system(table, controller)
         if self.engine == "compiled":
             self._compiled()  # refused now rather than at run time
 

@@ -73,25 +73,26 @@ def bench(
         stdout_console().print(_ns_table(ns_results))
 
 
+def _show(value: object, fmt: str) -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
 def _loop_table(results: dict) -> Table:
     table = Table(title="the paper's STST, 60 s (TVCM-VPF, 4 linear tanks on the measurement table × 6)")
     table.add_column("measure")
     table.add_column("value", justify="right")
     table.add_column("target", justify="right")
 
-    def show(value: object, fmt: str) -> str:
-        return "n/a" if value is None else format(value, fmt)
-
-    table.add_row("× real time, compiled loop", show(results["realtime_factor"], ".0f"), "≥ 1000")
+    table.add_row("× real time, compiled loop", _show(results["realtime_factor"], ".0f"), "≥ 1000")
     table.add_row(
         "× real time, shallow-water tank (40 cells)",
-        show(results["realtime_factor_shallow_water"], ".1f"),
+        _show(results["realtime_factor_shallow_water"], ".1f"),
         "≥ 200",
     )
-    table.add_row("compiled vs Python loop, speed-up", show(results["speedup_vs_reference"], ".0f"), "")
+    table.add_row("compiled vs Python loop, speed-up", _show(results["speedup_vs_reference"], ".0f"), "")
     table.add_row(
         "compiled vs Python loop, largest difference",
-        show(results["fast_vs_reference_max_rel_diff"], ".1e"),
+        _show(results["fast_vs_reference_max_rel_diff"], ".1e"),
         "≤ 1e-12",
     )
     if results.get("loop_note"):
@@ -105,27 +106,24 @@ def _ns_table(results: dict) -> Table:
     table.add_column("value", justify="right")
     table.add_column("target", justify="right")
 
-    def show(value: object, fmt: str) -> str:
-        return "n/a" if value is None else format(value, fmt)
-
     table.add_row(
         "time vs OpenSees CentralDifference (paper frame, El Centro, 1/2048 s)",
-        show(results["ns_time_ratio_vs_opensees"], ".3f"),
+        _show(results["ns_time_ratio_vs_opensees"], ".3f"),
         "≤ 0.1",
     )
     table.add_row(
         "max relative roof difference vs OpenSees",
-        show(results["ns_max_rel_diff_vs_opensees"], ".1e"),
+        _show(results["ns_max_rel_diff_vs_opensees"], ".1e"),
         "≤ 1e-8",
     )
     table.add_row(
         f"step of a {results['large_ns_dofs'] or 10_000:,}-DOF sparse frame [µs]",
-        show(results["large_ns_step_us"], ".1f"),
+        _show(results["large_ns_step_us"], ".1f"),
         "",
     )
     table.add_row(
         "largest frame stepping under 1/1024 s [DOFs]",
-        show(results["large_ns_max_realtime_dofs"], ","),
+        _show(results["large_ns_max_realtime_dofs"], ","),
         "≥ 100,000",
     )
     for key in ("ns_note", "large_ns_note"):
