@@ -11,7 +11,7 @@ import stst
 
 def public_objects():
     for info in pkgutil.walk_packages(stst.__path__, "stst."):
-        if ".cli" in info.name:
+        if info.name == "stst.cli" or info.name.startswith("stst.cli."):
             continue
         module = importlib.import_module(info.name)
         for name in getattr(module, "__all__", ()):

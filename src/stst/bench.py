@@ -22,6 +22,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -575,22 +576,32 @@ def monitor_benchmark(repeat: int = 3) -> dict:
     """The loop's cost of the live monitor (:mod:`stst.monitor`): ``monitor_overhead_pct`` and the two factors.
 
     10 s of the paper's STST on the Python loop (the loop the monitor taps),
-    unpaced, without an observer and with a
-    :class:`~stst.monitor.LoopTap` feeding a 2-frame
-    :class:`~stst.monitor.FrameBuffer` whose consumer takes one frame every
-    0.5 s (a slow page: most frames are dropped). Best of ``repeat`` each,
-    alternated; ``monitor_overhead_pct`` = 100·(monitored / unmonitored wall time − 1). Target ≤ 5.
+    unpaced, without an observer and with the monitor attached: a
+    :class:`~stst.monitor.LoopTap` feeding the bounded
+    :class:`~stst.monitor.FrameBuffer` of a running
+    :class:`~stst.monitor.page.MonitorServer` (its consumer thread builds the
+    page's :class:`~stst.monitor.MonitorState` from every frame, its Bokeh
+    server runs on a thread of its own, in the loop's process). Without Bokeh
+    (the ``monitor`` extra) a thread builds the state alone, and
+    ``monitor_page_server`` is False. The browser, another process, is not
+    part of it. Best of ``repeat`` each, alternated;
+    ``monitor_overhead_pct`` = 100·(monitored / unmonitored wall time − 1). Target ≤ 5.
 
     Examples
     --------
     >>> sorted(monitor_benchmark(repeat=1))   # doctest: +SKIP
-    ['monitor_overhead_pct', 'monitor_frames_dropped', 'realtime_factor_monitored', 'realtime_factor_unmonitored']
+    ['monitor_frames_dropped', 'monitor_overhead_pct', 'monitor_page_server', 'realtime_factor_monitored', \
+'realtime_factor_unmonitored']
     """
-    import threading
-
     from stst.experiments.earthquake import paper_specimen
     from stst.monitor import FrameBuffer, LoopTap
 
+    try:
+        from stst.monitor.page import MonitorServer, require_bokeh
+
+        require_bokeh()
+    except ImportError:
+        MonitorServer = None
     ground = _ground(MONITOR_SECONDS)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -600,23 +611,43 @@ def monitor_benchmark(repeat: int = 3) -> dict:
             start = time.perf_counter()
             test.run(ground, duration=MONITOR_SECONDS)
             plain = min(plain, time.perf_counter() - start)
-            buffer, stop = FrameBuffer(maxsize=2), threading.Event()
-
-            def slow_page(buffer=buffer, stop=stop) -> None:
-                while not stop.wait(0.5):
-                    buffer.take(timeout=0)
-
-            consumer = threading.Thread(target=slow_page, daemon=True)
-            consumer.start()
-            start = time.perf_counter()
-            test.run(ground, duration=MONITOR_SECONDS, observer=LoopTap(buffer, test))
-            tapped = min(tapped, time.perf_counter() - start)
-            stop.set()
-            consumer.join()
+            buffer = FrameBuffer()
+            with _monitor_attached(buffer, test, MonitorServer):
+                start = time.perf_counter()
+                test.run(ground, duration=MONITOR_SECONDS, observer=LoopTap(buffer, test))
+                tapped = min(tapped, time.perf_counter() - start)
             dropped = buffer.dropped
     return {
         "monitor_overhead_pct": 100.0 * (tapped / plain - 1.0),
         "realtime_factor_monitored": MONITOR_SECONDS / tapped,
         "realtime_factor_unmonitored": MONITOR_SECONDS / plain,
         "monitor_frames_dropped": dropped,
+        "monitor_page_server": MonitorServer is not None,
     }
+
+
+@contextlib.contextmanager
+def _monitor_attached(buffer, test, server_class):
+    """The consumer side of the monitor for :func:`monitor_benchmark`: the page's server, or its state alone."""
+    if server_class is not None:
+        with server_class(buffer, fs=test.fs, limits=getattr(test.table, "limits", None)):
+            yield
+        return
+    import threading
+
+    from stst.monitor import MonitorState
+
+    state, stop = MonitorState(test.fs), threading.Event()
+
+    def consume() -> None:
+        while not stop.is_set():
+            if (frame := buffer.take(timeout=0.05)) is not None:
+                state.consume(frame)
+
+    thread = threading.Thread(target=consume, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()

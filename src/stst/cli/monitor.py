@@ -20,6 +20,12 @@ import typer
 from stst.cli._app import app, user_errors
 from stst.errors import ParameterError
 
+MONITOR_PORT = 47180
+"""The monitor page's default port: ``stst monitor``, ``stst run --monitor``, ``stst serve --monitor``."""
+
+REALTIME_MONITOR_PORT = 47181
+"""The page's default port of ``stst run --realtime --monitor``: beside ``stst serve --monitor``'s."""
+
 __all__ = ["load_run", "link_text", "monitored_run"]
 
 
@@ -94,7 +100,7 @@ def monitor_command(
     ],
     port: Annotated[
         int, typer.Option("--port", help="Loopback TCP port of the page (0: any free one).")
-    ] = 47180,
+    ] = MONITOR_PORT,
     speed: Annotated[float, typer.Option("--speed", help="Replay at this many times real time.")] = 1.0,
     hold_s: Annotated[
         float | None,

@@ -20,6 +20,7 @@ from stst.cli._app import (
     stdout_console,
     user_errors,
 )
+from stst.cli.monitor import MONITOR_PORT, REALTIME_MONITOR_PORT
 from stst.errors import Described, ParameterError
 
 FORMATS = ("h5", "csv", "mat")
@@ -163,11 +164,26 @@ def run_command(
         ),
     ] = False,
     monitor_port: Annotated[
-        int, typer.Option("--monitor-port", help="--monitor: the page's loopback port (0: any free one).")
-    ] = 47180,
+        int | None,
+        typer.Option(
+            "--monitor-port",
+            help="--monitor: the page's loopback port (47180; with --realtime 47181, beside stst serve "
+            "--monitor's 47180; 0: any free one).",
+        ),
+    ] = None,
     monitor_speed: Annotated[
-        float, typer.Option("--monitor-speed", help="--monitor: run at this many times real time.")
+        float,
+        typer.Option(
+            "--monitor-speed", help="--monitor: run at this many times real time (not with --realtime)."
+        ),
     ] = 1.0,
+    allow_abort: Annotated[
+        bool,
+        typer.Option(
+            "--allow-abort",
+            help="--realtime --monitor: an abort button on the page (its address, with the key, on stderr).",
+        ),
+    ] = False,
 ) -> None:
     """Run the test CONFIG describes and write DIR/<config stem>.h5 (and CSV / MAT if asked).
 
@@ -181,7 +197,9 @@ def run_command(
     With --realtime the numerical substructure is integrated at wall-clock Δt
     against the table server at --controller (stst serve CONFIG), which runs
     the table side; the result holds the slow group and the timing of every
-    step (docs/realtime.md).
+    step (docs/realtime.md). With --monitor too, the page follows the table's
+    measurement in every REPLY and the link; with --allow-abort it has an
+    abort button (the client sends ABORT, the server ramps the table to rest).
     """
     from stst.config import build, load_config
 
@@ -196,14 +214,38 @@ def run_command(
         "--log": log,
     }
     if realtime:
-        if monitor:
+        if allow_abort and not monitor:
             raise ParameterError(
-                "--monitor", "an offline run (replay a real-time run's --log with stst monitor)", "--realtime"
+                "--allow-abort", "--monitor with it (the abort is the page's)", Described("no --monitor")
             )
+        if monitor:
+            if monitor_speed != 1.0:
+                expected = "none with --realtime (a real-time run runs at real time)"
+                raise ParameterError("--monitor-speed", expected, monitor_speed)
         from stst.cli.serve import run_realtime
 
-        run_realtime(config, out, formats, json, controller, key_file, late_policy, abort_after, grace_s, log)
+        port = (REALTIME_MONITOR_PORT if monitor_port is None else monitor_port) if monitor else None
+        run_realtime(
+            config,
+            out,
+            formats,
+            json,
+            controller,
+            key_file,
+            late_policy,
+            abort_after,
+            grace_s,
+            log,
+            monitor_port=port,
+            allow_abort=allow_abort,
+        )
         return
+    if allow_abort:
+        raise ParameterError(
+            "--allow-abort",
+            "--realtime --monitor (an offline run has no table to stop; Ctrl-C stops it)",
+            Described("an offline run"),
+        )
     for name, value in realtime_options.items():
         if value is not None:
             raise ParameterError(name, "--realtime with it", Described(str(value)))
@@ -212,7 +254,8 @@ def run_command(
         if monitor:
             from stst.cli.monitor import monitored_run
 
-            result = monitored_run(test, monitor_port, monitor_speed, config.name)
+            port = MONITOR_PORT if monitor_port is None else monitor_port
+            result = monitored_run(test, port, monitor_speed, config.name)
         elif progress:
             bar = Progress(
                 TextColumn(f"[bold]{escape(config.stem)}[/bold]"),

@@ -10,6 +10,7 @@ Examples
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -26,7 +27,11 @@ from stst.cli._app import (
     stdout_console,
     user_errors,
 )
-from stst.errors import ParameterError
+from stst.cli.monitor import MONITOR_PORT
+from stst.errors import Described, ParameterError, check_nonnegative
+
+MONITOR_HOLD_S = 2.0
+"""``--monitor-hold-s``'s default: how long the page is still served after the session [s]."""
 
 
 def _check_new_file(name: str, path: Path | None) -> None:
@@ -80,6 +85,32 @@ def serve_command(
     json: Annotated[
         bool, typer.Option("--json", help="Print the session's summary as one JSON object.")
     ] = False,
+    monitor: Annotated[
+        bool,
+        typer.Option("--monitor", help="Serve the live monitor page on loopback (docs/realtime.md)."),
+    ] = False,
+    monitor_port: Annotated[
+        int | None,
+        typer.Option(
+            "--monitor-port",
+            help=f"--monitor: the page's loopback port (0: any free one; default {MONITOR_PORT}).",
+        ),
+    ] = None,
+    monitor_hold_s: Annotated[
+        float | None,
+        typer.Option(
+            "--monitor-hold-s",
+            help="--monitor: keep serving the page this long after the session ends "
+            f"[s] (default {MONITOR_HOLD_S:g}).",
+        ),
+    ] = None,
+    allow_abort: Annotated[
+        bool,
+        typer.Option(
+            "--allow-abort",
+            help="--monitor: give the page an abort button (authenticated) that trips the server (OPERATOR).",
+        ),
+    ] = False,
 ) -> None:
     """Run CONFIG's virtual shaking table controller for one real-time session with `stst run --realtime`.
 
@@ -87,33 +118,76 @@ def serve_command(
     another test), follows its TARGETs at the controller rate in wall-clock
     time and answers each with the measured force. A trip of the interlock
     (the table's envelope, a TARGET beyond it, the watchdog, the client's
-    ABORT, Ctrl-C) brings the table to rest along the ramp. Exit code 0 when
-    every step ran, 1 after a trip, 2 for a bad option.
+    ABORT, Ctrl-C, the monitor page's abort) brings the table to rest along
+    the ramp. Exit code 0 when every step ran, 1 after a trip, 2 for a bad
+    option.
+
+    With --monitor the live monitor page is served on loopback while the
+    session runs (read-only; with --allow-abort it has an abort button, and
+    the address printed carries its key).
     """
     from stst.config import build, load_config
     from stst.realtime import load_key
     from stst.realtime.server import TableServer
 
+    if not monitor:
+        for name, given in (
+            ("--monitor-port", monitor_port),
+            ("--monitor-hold-s", monitor_hold_s),
+            ("--allow-abort", Described("--allow-abort") if allow_abort else None),
+        ):
+            if given is not None:
+                raise ParameterError(name, "--monitor with it", Described(str(given)))
+    hold_s = (
+        MONITOR_HOLD_S if monitor_hold_s is None else check_nonnegative("--monitor-hold-s", monitor_hold_s)
+    )
     key = load_key(key_file)
     _check_new_file("log", log)
     with collect_warnings() as caught:
         test = build(load_config(config))
-        server = TableServer(
-            test,
-            config.read_bytes(),
-            key,
-            bind=bind,
-            allow_remote=allow_remote,
-            watchdog_s=watchdog_s,
-            force_limit_n=force_limit_n,
-            log=log,
-        )
-        typer.echo(
-            f"stst serve: listening on {server.url} ({config.name}: dt {test.hybrid.dt:g} s, "
-            f"fs {test.hybrid.fs:g} Hz, {server.steps} steps; Ctrl-C stops)",
-            err=True,
-        )
-        summary = server.serve()
+        page = None
+        if monitor:
+            page = _start_page(
+                test.hybrid.fs,
+                test,
+                MONITOR_PORT if monitor_port is None else monitor_port,
+                f"stst serve: {config.name}",
+                key,
+                allow_abort,
+            )
+        try:
+            server = TableServer(
+                test,
+                config.read_bytes(),
+                key,
+                bind=bind,
+                allow_remote=allow_remote,
+                watchdog_s=watchdog_s,
+                force_limit_n=force_limit_n,
+                log=log,
+            )
+        except BaseException:
+            if page is not None:
+                page.stop()
+            raise
+        tap = None
+        try:
+            if page is not None:
+                from stst.monitor.server_tap import ServerTap
+
+                tap = ServerTap(page.buffer, server)  # the server calls it from now on
+                page.on_abort = tap.request_abort
+                _announce("stst serve --monitor", page)
+            typer.echo(
+                f"stst serve: listening on {server.url} ({config.name}: dt {test.hybrid.dt:g} s, "
+                f"fs {test.hybrid.fs:g} Hz, {server.steps} steps; Ctrl-C stops)",
+                err=True,
+            )
+            summary = server.serve()
+        finally:
+            server.close()  # (serve closed it already)
+            if page is not None:
+                _last_frame(page, tap, server.summary(), hold_s)
     print_warnings(caught)
     ok = summary["status"] == "ok"
     if not ok:
@@ -146,6 +220,41 @@ def serve_command(
         raise typer.Exit(code=1)
 
 
+def _start_page(fs: float, test, port: int, title: str, key: bytes, allow_abort: bool):
+    """Start a real-time run's monitor page (its own process); ParameterError naming --monitor if it cannot."""
+    from stst.monitor.process import monitor_page
+
+    page = monitor_page(fs, getattr(test.hybrid.table, "limits", None), port, title, key, allow_abort)
+    try:
+        page.start()  # before the run's sockets and log exist
+    except RuntimeError as err:
+        raise ParameterError("--monitor", "a monitor page that starts", Described(str(err))) from err
+    return page
+
+
+def _announce(command: str, page) -> None:
+    how = "abort enabled: the address holds its key" if page.abort else "read-only"
+    typer.echo(f"{command}: {page.operator_url} ({how}; page process {page.pid})", err=True)
+
+
+def _last_frame(page, tap, outcome, hold_s: float) -> None:
+    """Send the run's last frame, let the page show it for ``hold_s`` s, stop serving.
+
+    ``outcome``: what ``tap.finish`` takes, the server's summary (a dict) or the client's Result; None
+    when the run never started.
+    """
+    try:
+        if tap is not None and outcome is not None:
+            tap.finish(outcome)
+            status = outcome["status"] if isinstance(outcome, dict) else outcome.summary["status"]
+            if page.wait_shown(tap.cursor, status, timeout_s=2.0):
+                time.sleep(hold_s)  # its browsers' next updates carry it
+    except KeyboardInterrupt:
+        pass
+    finally:
+        page.stop()
+
+
 def run_realtime(
     config: Path,
     out: Path,
@@ -157,30 +266,58 @@ def run_realtime(
     abort_after: int | None,
     grace_s: float | None,
     log: Path | None,
+    monitor_port: int | None = None,
+    allow_abort: bool = False,
 ) -> None:
-    """The body of ``stst run --realtime`` (the options are ``stst run``'s)."""
+    """The body of ``stst run --realtime`` (the options are ``stst run``'s); ``monitor_port``: with ``--monitor``.
+
+    The monitor page follows the client's :class:`~stst.monitor.client_tap.ClientTap`
+    (the table's measurement in every REPLY, at the step rate; the link; the
+    late-reply policy), served from a process of its own. With ``allow_abort``
+    its abort button makes the client stop with ABORT ``OPERATOR`` (the server
+    ramps the table to rest).
+    """
     from stst.cli.run import save_result
     from stst.config import build, load_config
     from stst.realtime import load_key
     from stst.realtime.client import RealtimeClient
+    from stst.realtime.link import parse_address
 
     if controller is None:
         raise ParameterError("--controller", "the server's udp://HOST:PORT with --realtime", None)
+    parse_address("controller", controller)  # before a monitor page starts (seconds)
     key = load_key(key_file)
     _check_new_file("log", log)
     with collect_warnings() as caught:
         test = build(load_config(config))
-        client = RealtimeClient(
-            test,
-            config.read_bytes(),
-            key,
-            controller,
-            late_policy="hold" if late_policy is None else late_policy,
-            abort_after=10 if abort_after is None else abort_after,
-            grace_s=0.0 if grace_s is None else grace_s,
-            log=log,
-        )
-        result = client.run()
+        page = tap = result = None
+        if monitor_port is not None:
+            from stst.monitor.client_tap import ClientTap
+
+            if test.hybrid is None:
+                expected = "an STST (test kind 'stst'; the STT has no monitor yet)"
+                raise ParameterError("--monitor", expected, test.config["test"]["kind"])
+            title = f"stst monitor: {config.name} (real time against {controller})"
+            page = _start_page(1.0 / test.hybrid.dt, test, monitor_port, title, key, allow_abort)
+            tap = ClientTap(page.buffer, test)
+            page.on_abort = tap.request_abort
+            _announce("stst run --realtime --monitor", page)
+        try:
+            client = RealtimeClient(
+                test,
+                config.read_bytes(),
+                key,
+                controller,
+                late_policy="hold" if late_policy is None else late_policy,
+                abort_after=10 if abort_after is None else abort_after,
+                grace_s=0.0 if grace_s is None else grace_s,
+                log=log,
+                monitor=tap,
+            )
+            result = client.run()
+        finally:
+            if page is not None:
+                _last_frame(page, tap, result, MONITOR_HOLD_S)
     print_warnings(caught)
     written = save_result(result, out, config.stem, formats)
     summary = result.summary

@@ -41,7 +41,7 @@ import numpy as np
 from stst.envelope import LIMIT_NAMES, LIMIT_UNITS
 from stst.errors import ParameterError, check_positive
 
-__all__ = ["Frame", "FrameBuffer", "LoopTap", "MonitorState", "frames_from_result", "replay"]
+__all__ = ["Frame", "FrameBuffer", "LoopTap", "MonitorState", "frames_from_result", "percentiles", "replay"]
 
 PLOT_RATE_HZ = 50.0
 """Rate of the points drawn on the time plots (the numbers use every sample)."""
@@ -54,6 +54,9 @@ DELAY_WINDOW_S = 2.0
 
 DELAY_MAX_S = 0.05
 """Largest delay the cross-correlation searches [s]."""
+
+DELAY_EVERY_S = 0.25
+"""How much new signal the delay estimate waits for before it is computed again [s] (and at the run's end)."""
 
 
 @dataclass
@@ -303,7 +306,14 @@ class MonitorState:
         keep = int(window_s * PLOT_RATE_HZ) + 1
         self.points: collections.deque[tuple] = collections.deque(maxlen=keep)
         self.point_index = 0  # index of the next point appended (points are never renumbered)
+        # the delay estimate's own points, one per estimate (every DELAY_EVERY_S): (t, delay [ms])
+        self.delay_points: collections.deque[tuple] = collections.deque(
+            maxlen=int(window_s / DELAY_EVERY_S) + 2
+        )
+        self.delay_index = 0
         self._delay_keep = int(round(DELAY_WINDOW_S * self.fs))
+        self._delay_every = max(1, int(round(DELAY_EVERY_S * self.fs)))
+        self._delay_at = 0  # sample count at the last estimate
         self._delay_r = np.zeros(0)
         self._delay_y = np.zeros(0)
         self._sums = np.zeros(4)  # Σe_d², Σr_d², Σe_a², Σr_a²
@@ -339,7 +349,11 @@ class MonitorState:
                     self._peak[name] = max(self._peak[name], float(np.max(np.abs(values[name])) / bound))
             self._delay_r = np.concatenate([self._delay_r, r[:, 0]])[-self._delay_keep :]
             self._delay_y = np.concatenate([self._delay_y, y[:, 0]])[-self._delay_keep :]
-            self.delay_s = self._delay()
+            if self.samples - self._delay_at >= self._delay_every or frame.status != "running":
+                self.delay_s, self._delay_at = self._delay(), self.samples
+                if self.delay_s is not None:
+                    self.delay_points.append(((self.samples - 1) / self.fs, 1e3 * self.delay_s))
+                    self.delay_index += 1
             rms_mm = self._error_rms_mm()
             first = (-frame.start) % self.decimate
             for j in range(first, k, self.decimate):
@@ -353,7 +367,6 @@ class MonitorState:
                         1e3 * e[j, 0],
                         rms_mm,
                         frame.force[j],
-                        np.nan if self.delay_s is None else 1e3 * self.delay_s,
                     )
                 )
                 self.point_index += 1
@@ -378,11 +391,18 @@ class MonitorState:
         return 1e3 * math.sqrt(self._sums[0] / self.samples) if self.samples else 0.0
 
     def points_since(self, index: int) -> tuple[int, list[tuple]]:
-        """The plot points from number ``index`` on (those still kept) and the next index."""
+        """The plot points from number ``index`` on (those still kept) and the next index.
+
+        A point is (t [s], target d [mm], measured d [mm], target a [m/s²],
+        measured a [m/s²], error [mm], running error RMS [mm], force [N]).
+        """
         with self._lock:
-            first = self.point_index - len(self.points)
-            skip = max(0, index - first)
-            return self.point_index, list(self.points)[skip:]
+            return _since(self.points, self.point_index, index)
+
+    def delay_points_since(self, index: int) -> tuple[int, list[tuple]]:
+        """The delay estimates (t [s], delay [ms]) from number ``index`` on and the next index."""
+        with self._lock:
+            return _since(self.delay_points, self.delay_index, index)
 
     def numbers(self) -> dict[str, Any]:
         """The page's figures: progress, status, trip, tracking error, delay, envelope usage, extra."""
@@ -406,6 +426,44 @@ class MonitorState:
                 "units": {name: LIMIT_UNITS[name] for name in self.bounds},
                 **self.extra,
             }
+
+
+def percentiles(values: np.ndarray) -> tuple[float, float] | None:
+    """(p50, p99) of the finite ``values``, as :func:`numpy.percentile` gives them; None if none.
+
+    A partial sort (:func:`numpy.partition`) of the four order statistics
+    needed, interpolated as numpy's ``'linear'`` method does (its ``_lerp``):
+    10–30 µs for 512 values on this machine, where ``numpy.percentile`` takes
+    140–200 µs.
+
+    Examples
+    --------
+    >>> x = np.random.default_rng(0).random(1001)
+    >>> percentiles(x) == tuple(np.percentile(x, [50, 99]))
+    True
+    >>> percentiles(np.array([np.nan])) is None
+    True
+    """
+    values = values[np.isfinite(values)]
+    n = values.size
+    if not n:
+        return None
+    where = [(n - 1) * 0.5, (n - 1) * 0.99]
+    kth = sorted({min(n - 1, k) for h in where for k in (math.floor(h), math.floor(h) + 1)})
+    part = np.partition(values, kth)
+    out = []
+    for h in where:
+        lo = math.floor(h)
+        below, above, t = part[lo], part[min(n - 1, lo + 1)], h - lo
+        step = above - below
+        out.append(float(above - step * (1 - t) if t >= 0.5 else below + step * t))
+    return out[0], out[1]
+
+
+def _since(points: collections.deque, after: int, index: int) -> tuple[int, list[tuple]]:
+    """The points numbered ``index`` on of a rolling deque whose next number is ``after``."""
+    first = after - len(points)
+    return after, list(points)[max(0, index - first) :]
 
 
 def frames_from_result(result, rate_hz: float = 20.0, extra: dict | None = None):

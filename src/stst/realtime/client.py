@@ -22,7 +22,7 @@ server (:mod:`stst.realtime.server`). One session:
    with hold or extrapolate, ``abort_after`` consecutive misses stop the test
    too. A REPLY that comes after its deadline is not used: counted as stale,
    or refused as out of order when the next one came first. Stopping sends ABORT with its reason (``REPLY_TIMEOUT``,
-   ``DIVERGED`` for a non-finite state, ``OPERATOR`` for Ctrl-C), and the
+   ``DIVERGED`` for a non-finite state, ``OPERATOR`` for Ctrl-C or the monitor page's abort), and the
    server ramps the table to rest;
 4. a TRIP from the server (or a REPLY in state RAMPING / AT_REST) stops the
    integration, as an interlock trip stops the offline loop;
@@ -165,6 +165,17 @@ class RealtimeClient:
         How long to wait for the server's BYE at the end [s].
     spin_s : float
         How long before a step's start the client stops sleeping and spins [s].
+    monitor : ClientTap, optional
+        The live monitor's feed (:class:`stst.monitor.client_tap.ClientTap`, or
+        any object with its hooks): the client calls ``monitor.begin(client,
+        timing)`` before the first step; once TARGET i is on its way (while
+        the server runs the step's samples), ``monitor.replied(i − 1, fields,
+        force)`` (``fields`` the REPLY's of step i − 1, None for a miss;
+        ``force`` what was fed back at step i) and ``monitor.sent(i,
+        targets)``; ``replied`` of the last step once the loop ends. Between a
+        REPLY and the next TARGET the client only reads ``monitor.abort_text``:
+        once it is not None the client stops with ABORT ``OPERATOR`` (the
+        trip's description is that text).
 
     Examples
     --------
@@ -192,6 +203,7 @@ class RealtimeClient:
         hello_timeout_s: float = 5.0,
         bye_timeout_s: float = 5.0,
         spin_s: float = SPIN_S,
+        monitor=None,
     ):
         hybrid = getattr(test, "hybrid", None)
         if hybrid is None:
@@ -207,6 +219,7 @@ class RealtimeClient:
         self._key = check_key("key", key)
         self.controller = controller
         self.hello_timeout_s, self.bye_timeout_s, self.spin_s = hello_timeout_s, bye_timeout_s, spin_s
+        self.monitor = monitor
         self.steps = int(np.floor(test.ground.run_length(test.duration) / hybrid.dt + 1e-9))
         self.sock = connect_socket("controller", controller)
         self._sender = Sender(self._key)
@@ -215,6 +228,7 @@ class RealtimeClient:
         self.trip: dict | None = None
         self.server_bye = False
         self._stale = self._send_errors = self._steps_done = 0
+        self._held, self._held_reply, self._held_force = -1, None, 0.0
         self._flushed = time.monotonic()
         self._log = None
         if log is not None:
@@ -265,6 +279,8 @@ class RealtimeClient:
         response = np.zeros((3, steps + 1, nd))
         fed_back = np.zeros(steps + 1)
         timing = np.full((steps, len(TIMING_COLUMNS)), np.nan)
+        if self.monitor is not None:
+            self.monitor.begin(self, timing)
         collecting = gc.isenabled()
         gc.freeze()  # no pause to collect the objects of the imports during the run
         gc.disable()
@@ -276,6 +292,7 @@ class RealtimeClient:
                 self._log.close("error", {"error": f"{type(err).__name__}: {err}"})
             raise
         finally:
+            self._tell_monitor()
             if collecting:
                 gc.enable()
                 gc.unfreeze()
@@ -307,11 +324,12 @@ class RealtimeClient:
 
     def _loop(self, ground, response, fed_back, timing, log) -> tuple[int, int]:
         """The steps; (slow rows, TARGETs sent)."""
-        cdm, steps = self.hybrid.integrator, self.steps
+        cdm, steps, monitor = self.hybrid.integrator, self.steps, self.monitor
         ag, vg, dg = ground
         dt_ns, grace_ns = self.hybrid.dt * 1e9, round(self.grace_s * 1e9)
         cdm.reset()
         force, consecutive, i, sent = 0.0, 0, 0, 0
+        self._held = -1  # the step over whose REPLY the monitor is told after the next TARGET
         t0 = time.perf_counter_ns() + 1_000_000
         try:
             for i in range(steps + 1):
@@ -337,6 +355,9 @@ class RealtimeClient:
                 if log is not None and time.monotonic() - self._flushed >= FLUSH_S:
                     log.flush()  # while the server runs the step's samples
                     self._flushed = time.monotonic()
+                if monitor is not None:  # while the server runs the samples: the last REPLY, a frame
+                    self._tell_monitor()
+                    monitor.sent(i, targets)
                 end = t0 + round((i + 1) * dt_ns)
                 reply = self._await_reply(i, end + grace_ns)
                 if reply is not None:
@@ -360,9 +381,21 @@ class RealtimeClient:
                 if self.trip is not None:
                     return i + 1, sent
                 self._steps_done = i + 1
+                if monitor is not None:  # nothing more before the next TARGET than noting it
+                    self._held, self._held_reply, self._held_force = i, reply, force
+                    if monitor.abort_text is not None and i + 1 < steps:  # the operator, from the page
+                        self._stop("aborted", AbortReason.OPERATOR, monitor.abort_text, i + 1)
+                        return i + 1, sent
         except KeyboardInterrupt:
             self._stop("aborted", AbortReason.OPERATOR, "stopped at the client (Ctrl-C)", i)
         return i + 1, sent
+
+    def _tell_monitor(self) -> None:
+        """Hand the monitor the REPLY (or the miss) of the last step over, if not done yet."""
+        if self.monitor is not None and self._held >= 0:
+            reply = self._held_reply
+            self.monitor.replied(self._held, None if reply is None else reply[0], self._held_force)
+            self._held = -1
 
     @staticmethod
     def _log_slow(log, response, ground, fed_back, i: int) -> None:
@@ -452,6 +485,16 @@ class RealtimeClient:
             "description": text,
         }
         self._send(Kind.ABORT, {"reason": reason})
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """The receiver's counters so far (accepted, each kind of rejected datagram, lost)."""
+        return self._receiver.counts
+
+    @property
+    def stale_replies(self) -> int:
+        """REPLYs that came after their deadline, so far."""
+        return self._stale
 
     def _bye(self, steps: int) -> None:
         """Say BYE, then wait for the server's (the table at rest), taking note of a late TRIP."""

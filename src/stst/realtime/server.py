@@ -38,7 +38,9 @@ Interlocks, each a trip that ramps the table to rest (never a jump in the comman
 * ``WATCHDOG``: no valid TARGET for ``watchdog_s`` (counted from the first TARGET);
 * ``STEP_ORDER``: a TARGET of another step than the next (a lost TARGET);
 * ``ABORT``: the client's ABORT (or its BYE before the last step);
-* ``OPERATOR``: Ctrl-C at the server.
+* ``OPERATOR``: Ctrl-C at the server, or the abort of the monitor page (``stst serve --monitor
+  --allow-abort``: :class:`~stst.monitor.server_tap.ServerTap`), checked before every sample and
+  while waiting for a datagram.
 
 A datagram the :class:`~stst.realtime.Receiver` rejects is never acted on
 and never answered; it is only counted. Every sample (:data:`SAMPLE_COLUMNS`)
@@ -116,6 +118,7 @@ the time from its arrival to the REPLY (``server_s``), the latest call of the st
 deadline and the state after the step."""
 
 _MAX_PEERS = 16  # senders with a receiver of their own; the others share one
+_ABORT_POLL_S = 0.05  # with a monitor: how often the waits look at its abort [s]
 
 
 def default_watchdog_s(dt: float) -> float:
@@ -153,6 +156,10 @@ class TableServer:
         A new file for the :class:`~stst.realtime.runlog.RunLog` of every sample and step.
     spin_s : float
         How long before a sample's deadline the server stops sleeping and spins [s].
+    monitor : ServerTap, optional
+        The live monitor's feed (:class:`~stst.monitor.server_tap.ServerTap`): called with the rows
+        of :data:`SAMPLE_COLUMNS` as they are logged, told of a trip at once; when its
+        ``abort_text`` is set, the server trips (``OPERATOR``) at its next sample or while waiting.
 
     Examples
     --------
@@ -178,6 +185,7 @@ class TableServer:
         force_limit_n: float | None = None,
         log: str | Path | None = None,
         spin_s: float = SPIN_S,
+        monitor=None,
     ):
         hybrid = getattr(test, "hybrid", None)
         if hybrid is None:
@@ -234,6 +242,9 @@ class TableServer:
         self._max_step = 0.0
         self._last_d: float | None = None
         self._peak_d = 0.0
+        self.monitor = monitor
+        self._last_target: int | None = None  # when the last valid TARGET came (perf_counter_ns)
+        self._served: list[float] = []  # per step: TARGET's arrival to REPLY [s]
 
     @property
     def url(self) -> str:
@@ -259,6 +270,10 @@ class TableServer:
             try:
                 self._await_hello()
             except KeyboardInterrupt:
+                return self.summary()
+            if self._peer is None:  # the monitor's abort before any client came
+                self._trip(TripReason.OPERATOR, 0.0, f"{self.monitor.abort_text} (before any client)")
+                self.state = ServerState.AT_REST
                 return self.summary()
             gc.freeze()  # no pause to collect the objects of the imports during the run
             gc.disable()
@@ -315,8 +330,11 @@ class TableServer:
     # -- the session ---------------------------------------------------------------------------
 
     def _await_hello(self) -> None:
+        monitor = self.monitor
         while self._peer is None:
-            got = self._next(None)
+            if monitor is not None and monitor.abort_text is not None:
+                return
+            got = self._next(None if monitor is None else _ABORT_POLL_S)
             if got is not None and got[0].kind is Kind.HELLO:
                 self._hello(*got)
 
@@ -324,16 +342,27 @@ class TableServer:
         self._emit(self.side.start())
         last_target = None
         watchdog_ns = int(self.watchdog_s * 1e9)
+        monitor = self.monitor
         try:
             while self.trip is None and self.status != "diverged":
+                if monitor is not None and monitor.abort_text is not None:
+                    self._trip(TripReason.OPERATOR, 0.0, monitor.abort_text)
+                    break
                 timeout = (
                     None
                     if last_target is None
                     else (last_target + watchdog_ns - time.perf_counter_ns()) / 1e9
                 )
+                if monitor is not None:  # wake up now and then to see the monitor's abort
+                    timeout = _ABORT_POLL_S if timeout is None else min(timeout, _ABORT_POLL_S)
                 got = self._next(timeout)
                 if got is None:
-                    waited = (time.perf_counter_ns() - last_target) / 1e9
+                    if last_target is None:
+                        continue  # (monitored) no TARGET yet: no watchdog
+                    waited_ns = time.perf_counter_ns() - last_target
+                    if waited_ns < watchdog_ns:
+                        continue  # (monitored) woken up for the abort only
+                    waited = waited_ns / 1e9
                     self._trip(TripReason.WATCHDOG, waited, f"no valid TARGET for {waited:.3f} s")
                     break
                 message, received, sender = got
@@ -347,7 +376,7 @@ class TableServer:
                         )
                         self._reply(step, received)
                         break
-                    last_target = received
+                    last_target = self._last_target = received
                     self._step(step, message, received)
                 elif message.kind is Kind.ABORT:
                     reason = message.fields.reason
@@ -415,12 +444,16 @@ class TableServer:
         wanted, given = side.commands(i, targets)
         refused = side.check_commands(given)
         worst = np.nan
+        monitor = self.monitor
         if refused is not None:
             value, _, text = refused
             self._trip(TripReason.TARGET_OUT_OF_RANGE, value, f"step {i}: {text}, never commanded")
         else:
             worst = 0.0
             for k in range(n):
+                if monitor is not None and monitor.abort_text is not None:
+                    self._trip(TripReason.OPERATOR, 0.0, monitor.abort_text)
+                    break
                 deadline = self._epoch + round((i * n + k) * self._period_ns)
                 late = (wait_until(deadline, self.spin_s) - deadline) / 1e9
                 self._last_deadline = deadline
@@ -445,6 +478,8 @@ class TableServer:
                 self.steps_done += 1
         fields = message.fields
         force = self._reply(i, received)
+        served = (time.perf_counter_ns() - received) / 1e9
+        self._served.append(served)
         if self._log is not None:
             row = [
                 fields.d_m,
@@ -453,7 +488,7 @@ class TableServer:
                 fields.d_next_m,
                 force,
                 arrival,
-                (time.perf_counter_ns() - received) / 1e9,
+                served,
                 worst,
                 int(self.state),
             ]
@@ -467,6 +502,8 @@ class TableServer:
         self._trip_code, self._trip_value = reason, float(value)
         self.trip = {"reason": reason.name, "value": float(value), "time_s": time_s, "description": text}
         self._send(Kind.TRIP, {"reason": reason, "value": float(value), "time_s": time_s})
+        if self.monitor is not None:
+            self.monitor.publish()  # the page learns of the trip now, not at the next frame
 
     def _ramp(self) -> None:
         count = self.side.start_ramp()
@@ -559,6 +596,8 @@ class TableServer:
     # -- the log -------------------------------------------------------------------------------
 
     def _emit(self, rows: list) -> None:
+        if self.monitor is not None:
+            self.monitor(rows)
         for row in rows:
             d = row[3]
             if self._last_d is not None:
