@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import re
 import shutil
+import subprocess
+import sys
 import threading
 import time
+import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +68,7 @@ def test_tap_drops_frames_never_samples(tmp_path):
     test = build(load_config(configured(tmp_path, duration=2.0)))
     test.hybrid.engine = "python"
     buffer = FrameBuffer(maxsize=1)
-    tap = LoopTap(buffer, test.hybrid)
+    tap = LoopTap(buffer, test.hybrid, rate_hz=1000.0)  # a frame every step (as fast as the loop goes)
     result = test.run(observer=tap)
     assert buffer.dropped > 30  # the buffer held one frame all run long
     state = MonitorState(fs=test.hybrid.fs)
@@ -100,6 +104,31 @@ def test_replay_of_a_saved_run_matches_its_metrics(tmp_path):
     assert set(n["envelope"]) == {"stroke", "velocity", "acceleration", "valve"}
     with pytest.raises(ParameterError, match="RUN_OR_LOG"):
         load_run(tmp_path / "absent.h5")
+
+
+def test_cli_run_monitor_serves_the_page_while_the_run_goes(tmp_path):
+    """``stst run --monitor``: the page (its own process) is served while the paced run goes; the run saves."""
+    pytest.importorskip("bokeh")
+    out = tmp_path / "out"
+    argv = [sys.executable, "-c", "from stst.cli import main; main()", "run", str(configured(tmp_path, 3.0))]
+    argv += ["--out", str(out), "--no-progress", "--monitor", "--monitor-port", "0"]
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = process.stderr.readline()
+        match = re.search(
+            r"stst run --monitor: (http://127\.0\.0\.1:\d+/) \(read-only; page process \d+\)", line
+        )
+        assert match, line + process.stderr.read()
+        with urllib.request.urlopen(match[1], timeout=10) as response:  # while the run goes (3 s, paced)
+            assert response.status == 200 and "bokeh" in response.read().decode().lower()
+        assert process.poll() is None
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 0, stderr
+    assert (out / "short.h5").exists()
 
 
 def test_page_is_read_only_and_loopback_only():
@@ -259,8 +288,8 @@ def test_page_in_headless_chromium(tmp_path):
         sent = int(shown["updates"].split()[-1])
         sent_rate = sent / (tap.last_call - tap.started + 0.5)  # sent by the server
         print(f"page updates while running: {sent_rate:.1f} per second sent, {rate:.1f} drawn by the browser")
-        # 9.5-13 sent and drawn per second on an idle 2-core machine (docs/monitor.md); the bounds leave
-        # room for a loaded one
+        # 15.7-17.6 sent, 17.0-18.6 drawn per second on an idle 2-core machine, 8.6-13 beside other work
+        # (docs/monitor.md); the bounds leave room for a loaded machine
         assert sent_rate >= 5.0
         assert rate >= 3.0
         assert during[-1][1] > during[0][1] + 2.0  # the plots advance with the run

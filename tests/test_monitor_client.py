@@ -314,10 +314,8 @@ def test_the_pages_abort_button_stops_a_real_time_run(tmp_path, key_file):
 
     config = _paper(tmp_path, 2.0)
     test = build(load_config(config))
-    page = PageProcess(
-        FrameBuffer(), 1 / DT, limits=test.hybrid.table.limits, abort_key=derive_key(load_key(key_file))
-    )
-    tap = ClientTap(page.buffer, test)
+    page = PageProcess(1 / DT, limits=test.hybrid.table.limits, abort_key=derive_key(load_key(key_file)))
+    tap = ClientTap(page, test)
     page.on_abort = tap.request_abort
     page.start()
     try:
@@ -343,7 +341,7 @@ def test_the_pages_abort_button_stops_a_real_time_run(tmp_path, key_file):
     fast = read_log(tmp_path / "server.h5").groups["fast"]
     assert (fast["state"].to_numpy() == 3).sum() > 100 and fast["command_v"].to_numpy()[-1] == 0.0
     assert np.max(np.abs(np.diff(fast["command_d"].to_numpy()))) <= STEP_BOUND
-    assert page.buffer.dropped == 0
+    assert page.dropped == 0
 
 
 def test_percentiles_are_numpys_to_the_last_bit():

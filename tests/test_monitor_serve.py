@@ -16,7 +16,9 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import os
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -345,9 +347,8 @@ def test_cli_monitor_options_need_monitor(tmp_path, key_file, monkeypatch):
 
 def test_the_page_process_serves_the_frames_it_is_given(tmp_path):
     pytest.importorskip("bokeh", reason="the monitor extra (Bokeh) is not installed")
-    buffer = FrameBuffer()
     asked = []
-    page = PageProcess(buffer, fs=100.0, title="t", abort_key=bytes(range(32)), on_abort=asked.append)
+    page = PageProcess(fs=100.0, title="t", abort_key=bytes(range(32)), on_abort=asked.append)
     url = page.start()
     try:
         assert page.operator_url == f"{url}#abort={bytes(range(32)).hex()}"
@@ -355,12 +356,40 @@ def test_the_page_process_serves_the_frames_it_is_given(tmp_path):
             assert response.status == 200
         x = np.zeros((10, 3))
         for k in range(5):
-            assert buffer.put(Frame(10 * k, 100.0, x, x, np.zeros(10), np.zeros(10), k, 5), timeout=5.0)
-        assert buffer.put(Frame(50, 100.0, x, x, np.zeros(10), np.zeros(10), 5, 5, "ok"), timeout=5.0)
+            assert page.put(Frame(10 * k, 100.0, x, x, np.zeros(10), np.zeros(10), k, 5), timeout=5.0)
+        assert page.put(Frame(50, 100.0, x, x, np.zeros(10), np.zeros(10), 5, 5, "ok"), timeout=5.0)
         assert page.wait_shown(60, "ok", timeout_s=10.0)
     finally:
         page.stop()
-    assert page._process.returncode == 0 and asked == []
+    assert page._process.returncode == 0 and asked == [] and (page.offered, page.dropped) == (6, 0)
+
+
+def test_the_page_process_drops_frames_and_never_waits_while_its_child_stalls():
+    """A stopped child reads nothing: offers drop frames at once; the samples go with the next one taken."""
+    pytest.importorskip("bokeh", reason="the monitor extra (Bokeh) is not installed")
+    page = PageProcess(fs=100.0)
+    page.start()
+    rows = 2000  # some 130 kB a frame: the socket pair holds a few
+    x, v = np.ones((rows, 3)), np.zeros(rows)
+    try:
+        os.kill(page.pid, signal.SIGSTOP)
+        cursor, slowest = 0, 0.0
+        for k in range(40):  # a tap's offers: a dropped frame's rows go with the next one
+            frame = Frame(cursor, 100.0, x, x, v, v, k, 100)
+            start = time.perf_counter()
+            if page.offer(frame):
+                cursor += rows
+            slowest = max(slowest, time.perf_counter() - start)
+        assert page.dropped > 30 and page.offered == 40
+        assert slowest < 0.1  # never waits (a pickle and a send of 130 kB: about 1 ms)
+        os.kill(page.pid, signal.SIGCONT)
+        last = Frame(cursor, 100.0, x, x, v, v, 100, 100, "ok")
+        assert page.put(last, timeout=10.0)  # sends the pending rest first, then waits for room
+        assert page.wait_shown(cursor + rows, "ok", timeout_s=10.0)
+    finally:
+        os.kill(page.pid, signal.SIGCONT)
+        page.stop()
+    assert page._process.returncode == 0
 
 
 def test_cli_serve_monitor_serves_the_page_for_the_session(tmp_path, key_file):

@@ -571,73 +571,108 @@ MONITOR_KEYS = ("monitor_overhead_pct", "realtime_factor_monitored", "realtime_f
 MONITOR_SECONDS = 10.0
 """Length of the run :func:`monitor_benchmark` times [s]."""
 
+MONITOR_REPEAT = 5
+"""Runs of each kind ``stst bench`` times for :func:`monitor_benchmark` at least: the best of 5 each
+(runs of the same loop on this 2-vCPU virtual machine differ by up to 20 %, the monitor costs some 1 %)."""
+
 
 def monitor_benchmark(repeat: int = 3) -> dict:
     """The loop's cost of the live monitor (:mod:`stst.monitor`): ``monitor_overhead_pct`` and the two factors.
 
     10 s of the paper's STST on the Python loop (the loop the monitor taps),
-    unpaced, without an observer and with the monitor attached: a
-    :class:`~stst.monitor.LoopTap` feeding the bounded
-    :class:`~stst.monitor.FrameBuffer` of a running
-    :class:`~stst.monitor.page.MonitorServer` (its consumer thread builds the
-    page's :class:`~stst.monitor.MonitorState` from every frame, its Bokeh
-    server runs on a thread of its own, in the loop's process). Without Bokeh
-    (the ``monitor`` extra) a thread builds the state alone, and
-    ``monitor_page_server`` is False. The browser, another process, is not
-    part of it. Best of ``repeat`` each, alternated;
-    ``monitor_overhead_pct`` = 100·(monitored / unmonitored wall time − 1). Target ≤ 5.
+    unpaced, without an observer and with the monitor attached as ``stst run
+    --monitor`` attaches it: a :class:`~stst.monitor.LoopTap` offering its
+    frames to a started :class:`~stst.monitor.process.PageProcess`, whose
+    child process builds the page's state and serves it (Bokeh). Without
+    Bokeh (the ``monitor`` extra) a thread of this process takes the frames
+    from a :class:`~stst.monitor.FrameBuffer` and builds the state, and
+    ``monitor_page_server`` is False. No browser is attached (one on the same
+    two cores competes with the loop for them, whatever the loop runs).
+    Best of ``repeat`` each, alternated, after a 1 s run that compiles the
+    specimen's kernels.
+
+    ``realtime_factor_monitored`` and ``realtime_factor_unmonitored`` are
+    simulated over wall seconds; ``monitor_overhead_pct`` = 100·(unmonitored /
+    monitored factor − 1), target ≤ 5. ``monitor_tap_pct`` is the part of it
+    spent in the tap, in the loop's thread (its calls timed), over the
+    unmonitored run's time; ``monitor_frames_dropped`` the frames the page's
+    socket had no room for in the last monitored run.
 
     Examples
     --------
     >>> sorted(monitor_benchmark(repeat=1))   # doctest: +SKIP
-    ['monitor_frames_dropped', 'monitor_overhead_pct', 'monitor_page_server', 'realtime_factor_monitored', \
-'realtime_factor_unmonitored']
+    ['monitor_frames_dropped', 'monitor_overhead_pct', 'monitor_page_server', 'monitor_tap_pct', \
+'realtime_factor_monitored', 'realtime_factor_unmonitored']
     """
     from stst.experiments.earthquake import paper_specimen
-    from stst.monitor import FrameBuffer, LoopTap
+    from stst.monitor import LoopTap
 
     try:
-        from stst.monitor.page import MonitorServer, require_bokeh
+        from stst.monitor.page import require_bokeh
 
         require_bokeh()
+        page_server = True
     except ImportError:
-        MonitorServer = None
+        page_server = False
     ground = _ground(MONITOR_SECONDS)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         test = _paper_stst(paper_specimen(**_BENCH_SPECIMEN), "python")
-        plain, tapped, dropped = np.inf, np.inf, 0
+        test.run(ground, duration=1.0)  # compiled kernels of the specimen: not timed
+        plain = tapped = tap_seconds = np.inf
         for _ in range(repeat):
             start = time.perf_counter()
             test.run(ground, duration=MONITOR_SECONDS)
             plain = min(plain, time.perf_counter() - start)
-            buffer = FrameBuffer()
-            with _monitor_attached(buffer, test, MonitorServer):
+            with _monitor_attached(test, page_server) as sink:
+                tap = _TimedTap(LoopTap(sink, test))
                 start = time.perf_counter()
-                test.run(ground, duration=MONITOR_SECONDS, observer=LoopTap(buffer, test))
+                test.run(ground, duration=MONITOR_SECONDS, observer=tap)
                 tapped = min(tapped, time.perf_counter() - start)
-            dropped = buffer.dropped
+                tap_seconds = min(tap_seconds, tap.seconds)
+            dropped = sink.dropped
     return {
         "monitor_overhead_pct": 100.0 * (tapped / plain - 1.0),
+        "monitor_tap_pct": 100.0 * tap_seconds / plain,
         "realtime_factor_monitored": MONITOR_SECONDS / tapped,
         "realtime_factor_unmonitored": MONITOR_SECONDS / plain,
         "monitor_frames_dropped": dropped,
-        "monitor_page_server": MonitorServer is not None,
+        "monitor_page_server": page_server,
     }
 
 
+class _TimedTap:
+    """A tap that adds up the time the loop spends in it (for :func:`monitor_benchmark`)."""
+
+    def __init__(self, tap):
+        self.tap, self.seconds = tap, 0.0
+
+    def __call__(self, *args) -> None:
+        start = time.perf_counter()
+        self.tap(*args)
+        self.seconds += time.perf_counter() - start
+
+
 @contextlib.contextmanager
-def _monitor_attached(buffer, test, server_class):
-    """The consumer side of the monitor for :func:`monitor_benchmark`: the page's server, or its state alone."""
-    if server_class is not None:
-        with server_class(buffer, fs=test.fs, limits=getattr(test.table, "limits", None)):
-            yield
+def _monitor_attached(test, page_server: bool):
+    """Where :func:`monitor_benchmark`'s tap sends its frames: a started page process, or a state built here."""
+    limits = getattr(test.table, "limits", None)
+    if page_server:
+        from stst.monitor.process import PageProcess
+
+        page = PageProcess(fs=test.fs, limits=limits)
+        page.start()
+        try:
+            time.sleep(0.5)  # the child's start-up settles (Tornado's and Bokeh's first tasks): not timed
+            yield page
+        finally:
+            page.stop()
         return
     import threading
 
-    from stst.monitor import MonitorState
+    from stst.monitor import FrameBuffer, MonitorState
 
-    state, stop = MonitorState(test.fs), threading.Event()
+    buffer, state, stop = FrameBuffer(), MonitorState(test.fs, limits), threading.Event()
 
     def consume() -> None:
         while not stop.is_set():
@@ -647,7 +682,7 @@ def _monitor_attached(buffer, test, server_class):
     thread = threading.Thread(target=consume, daemon=True)
     thread.start()
     try:
-        yield
+        yield buffer
     finally:
         stop.set()
         thread.join()

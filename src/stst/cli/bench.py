@@ -54,7 +54,7 @@ def bench(
     if mode is not None:
         _realtime(mode, case, ns, 60.0 if seconds is None else seconds, json)
         return
-    from stst.bench import loop_benchmarks, monitor_benchmark, ns_benchmarks, run_benchmarks
+    from stst.bench import MONITOR_REPEAT, loop_benchmarks, monitor_benchmark, ns_benchmarks, run_benchmarks
 
     seconds = 5.0 if seconds is None else seconds
     columns = (TextColumn("benchmarks"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
@@ -71,7 +71,7 @@ def bench(
             bar.update(task, description="the paper's STST, 60 s")
             loop_results = loop_benchmarks(repeat=repeat)
             bar.update(task, description="the monitor's cost to the loop")
-            loop_results.update(monitor_benchmark(repeat=repeat))
+            loop_results.update(monitor_benchmark(repeat=max(repeat, MONITOR_REPEAT)))
             bar.update(task, description="numerical substructure")
             ns_results = ns_benchmarks(repeat=repeat)
     print_warnings(caught)

@@ -18,7 +18,7 @@ from typing import Annotated
 import typer
 
 from stst.cli._app import app, user_errors
-from stst.errors import ParameterError
+from stst.errors import Described, ParameterError
 
 MONITOR_PORT = 47180
 """The monitor page's default port: ``stst monitor``, ``stst run --monitor``, ``stst serve --monitor``."""
@@ -146,35 +146,31 @@ def monitor_command(
 def monitored_run(test, port: int, speed: float, label: str):
     """Run a configured test (``stst run --monitor``) paced at ``speed`` × real time with the page served.
 
-    Either loop runs (the compiled one in calls of 1/20 s while observed).
-    Returns the result once the page has its last frame.
+    Either loop runs (the compiled one in calls of 1/20 s while observed). The
+    page is served from a process of its own (:class:`~stst.monitor.process.PageProcess`),
+    as a real-time run's. Returns the result once the page has its last frame.
     """
-    from stst.monitor import FrameBuffer, LoopTap
-    from stst.monitor.page import UPDATE_MS, MonitorServer
+    from stst.monitor import LoopTap
+    from stst.monitor.page import UPDATE_MS
+    from stst.monitor.process import monitor_page
 
     if test.hybrid is None:
         raise ParameterError(
             "--monitor", "an STST (test kind 'stst'; the STT has no monitor yet)", test.config["test"]["kind"]
         )
     hybrid = test.hybrid
-    buffer = FrameBuffer()
-    server = MonitorServer(
-        buffer,
-        fs=hybrid.fs,
-        limits=getattr(hybrid.table, "limits", None),
-        port=port,
-        title=f"stst monitor: {label}",
-    )
-    server.start()
-    typer.echo(f"stst run --monitor: {server.url} (read-only)", err=True)
+    page = monitor_page(hybrid.fs, getattr(hybrid.table, "limits", None), port, f"stst monitor: {label}")
     try:
-        tap = LoopTap(buffer, hybrid, speed=speed)
+        page.start()
+    except RuntimeError as err:
+        raise ParameterError("--monitor", "a monitor page that starts", Described(str(err))) from err
+    typer.echo(f"stst run --monitor: {page.url} (read-only; page process {page.pid})", err=True)
+    try:
+        tap = LoopTap(page, hybrid, speed=speed)
         result = test.run(observer=tap)
         tap.finish(result)
-        deadline = time.monotonic() + 2.0
-        while server.state.status == "running" and time.monotonic() < deadline:
-            time.sleep(UPDATE_MS / 1000)
-        time.sleep(3 * UPDATE_MS / 1000)  # the page's next updates carry the last frame
+        if page.wait_shown(tap.cursor, result.summary["status"], timeout_s=2.0):
+            time.sleep(3 * UPDATE_MS / 1000)  # the page's next updates carry the last frame
     finally:
-        server.stop()
+        page.stop()
     return result

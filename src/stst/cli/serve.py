@@ -175,7 +175,7 @@ def serve_command(
             if page is not None:
                 from stst.monitor.server_tap import ServerTap
 
-                tap = ServerTap(page.buffer, server)  # the server calls it from now on
+                tap = ServerTap(page, server)  # the server calls it from now on
                 page.on_abort = tap.request_abort
                 _announce("stst serve --monitor", page)
             typer.echo(
@@ -299,7 +299,7 @@ def run_realtime(
                 raise ParameterError("--monitor", expected, test.config["test"]["kind"])
             title = f"stst monitor: {config.name} (real time against {controller})"
             page = _start_page(1.0 / test.hybrid.dt, test, monitor_port, title, key, allow_abort)
-            tap = ClientTap(page.buffer, test)
+            tap = ClientTap(page, test)
             page.on_abort = tap.request_abort
             _announce("stst run --realtime --monitor", page)
         try:

@@ -2,9 +2,10 @@
 
 :class:`ClientTap` is to :class:`~stst.realtime.client.RealtimeClient` what
 :class:`~stst.monitor.feed.LoopTap` is to the offline loop: it turns the run into
-:class:`~stst.monitor.feed.Frame` objects offered to a bounded
-:class:`~stst.monitor.feed.FrameBuffer`, which drops frames, never samples, and
-never makes the run wait. The client knows one measurement per integration
+:class:`~stst.monitor.feed.Frame` objects offered to the page's
+:class:`~stst.monitor.process.PageProcess` (or a bounded
+:class:`~stst.monitor.feed.FrameBuffer`), which drops frames, never samples,
+and never makes the run wait. The client knows one measurement per integration
 step (the REPLY's), so the frames are at the step rate 1/Δt, one row per step.
 
 What the frames hold
@@ -77,6 +78,7 @@ Examples
 from __future__ import annotations
 
 import threading
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -84,6 +86,9 @@ from stst.errors import ParameterError, check_positive
 from stst.monitor.abort import ABORT_TEXT
 from stst.monitor.feed import Frame, FrameBuffer, percentiles
 from stst.motions import GroundKinematics
+
+if TYPE_CHECKING:
+    from stst.monitor.process import PageProcess
 
 __all__ = ["ClientTap", "LINK_WINDOW_S", "link_line", "profile_point"]
 
@@ -165,8 +170,8 @@ class ClientTap:
 
     Parameters
     ----------
-    buffer : FrameBuffer
-        Where the frames go (a :class:`~stst.monitor.process.PageProcess` forwards them to its page).
+    buffer : FrameBuffer or PageProcess
+        Where the frames go (a :class:`~stst.monitor.process.PageProcess` sends them to its page).
     test : ConfiguredTest
         The built STST the client runs (:func:`stst.config.build`).
     rate_hz : float
@@ -194,13 +199,13 @@ class ClientTap:
     (1024.0, 102, False)
     """
 
-    def __init__(self, buffer: FrameBuffer, test, rate_hz: float = 20.0):
+    def __init__(self, buffer: FrameBuffer | PageProcess, test, rate_hz: float = 20.0):
         hybrid = getattr(test, "hybrid", None)
         if hybrid is None:
             expected = "a configured shaking table substructure test (stst.config.build)"
             raise ParameterError("test", expected, test)
-        if not isinstance(buffer, FrameBuffer):
-            raise ParameterError("buffer", "a FrameBuffer", type(buffer).__name__)
+        if not all(callable(getattr(buffer, name, None)) for name in ("offer", "put")):
+            raise ParameterError("buffer", "a FrameBuffer or a PageProcess", type(buffer).__name__)
         self.buffer = buffer
         self.test = test
         self.dt = float(hybrid.dt)

@@ -2,10 +2,11 @@
 
 The test loop never waits for the monitor. At each progress call (after every
 integration step of the Python loop) a :class:`LoopTap` decides, from a
-counter, whether 1/``rate_hz`` of simulated time has passed since its last
-frame; only then it copies the samples recorded since the last frame it
-*delivered* into a :class:`Frame` and offers it to a :class:`FrameBuffer`
-without blocking. A full buffer drops the frame and the tap keeps its cursor,
+counter, whether 1/``rate_hz`` of simulated time (and of wall-clock time) has
+passed since its last frame; only then it copies the samples recorded since
+the last frame it *delivered* into a :class:`Frame` and offers it, without
+blocking, to a :class:`FrameBuffer` or to the page's process
+(:class:`~stst.monitor.process.PageProcess`). A full buffer drops the frame and the tap keeps its cursor,
 so the next frame carries those samples too: frames are dropped, samples never.
 A :class:`MonitorState` on the server's side takes the frames and keeps what
 the page shows (the last seconds of each signal, running tracking error and
@@ -168,7 +169,9 @@ class LoopTap:
     buffer : FrameBuffer
     test : HybridTest
     rate_hz : float
-        Frames per simulated second.
+        Frames per simulated second, and per wall-clock second at most (on
+        average): the page draws some 20 a second, so a run faster than real
+        time sends fewer frames, each with more samples.
     speed : float or None
         Pace the run at ``speed`` × real time (1: real time); None runs it as fast as it goes.
 
@@ -192,8 +195,8 @@ class LoopTap:
     >>> state = MonitorState(fs=2048.0)
     >>> while (frame := buffer.take(timeout=0)) is not None:
     ...     state.consume(frame)
-    >>> state.samples, state.status, buffer.offered
-    (2049, 'ok', 19)
+    >>> state.samples, state.status, buffer.dropped
+    (2049, 'ok', 0)
     """
 
     def __init__(self, buffer: FrameBuffer, test, rate_hz: float = 20.0, speed: float | None = None):
@@ -208,6 +211,8 @@ class LoopTap:
         self.started: float | None = None
         self.last_call: float | None = None
         self._next = self.every
+        self._period = 1.0 / rate_hz
+        self._due = -math.inf  # wall-clock time [s] from which the next frame may go
 
     def __call__(self, done: int, total: int, signals: tuple) -> None:
         self.last_call = time.monotonic()  # after a trip: when the loop stopped
@@ -216,11 +221,15 @@ class LoopTap:
         self.total = total
         if done < self._next:
             return
-        self._next = done + self.every
         if self.speed is not None:
-            ahead = done * self.dt / self.speed - (time.monotonic() - self.started)
+            ahead = done * self.dt / self.speed - (self.last_call - self.started)
             if ahead > 0.0:
                 time.sleep(ahead)
+        now = time.monotonic()
+        if now < self._due:
+            return  # the page has had its frames for this second: the next one carries these samples
+        self._next = done + self.every
+        self._due = max(self._due, now - self._period) + self._period  # a late frame does not delay the next
         target, measured, valve, force = signals
         self._publish(target, measured, valve, force, done * self.n, done, total)
 

@@ -7,9 +7,10 @@ as it logs it, on its own thread, and the tap keeps a reference to the row
 (it turns them into arrays :data:`CHUNK` rows at a time, so that no sample
 waits long for it). Every fs/``rate_hz`` rows (a counter), and at once after
 a trip, it makes the rows since its last *delivered* frame a
-:class:`~stst.monitor.feed.Frame` and offers it to a bounded
-:class:`~stst.monitor.feed.FrameBuffer` without waiting: a full buffer drops
-the frame, the rows stay and go with the next one. Frames are dropped,
+:class:`~stst.monitor.feed.Frame` and offers it, without waiting, to the
+page's :class:`~stst.monitor.process.PageProcess` (or a bounded
+:class:`~stst.monitor.feed.FrameBuffer`): one without room drops the frame,
+the rows stay and go with the next one. Frames are dropped,
 samples never, and the server never waits for the page.
 
 Each frame's ``extra`` holds two lines of text for the page: ``'link'``, the
@@ -23,20 +24,23 @@ The page's abort (``stst serve --monitor --allow-abort``) calls
 :attr:`ServerTap.abort_text` before its next sample (or within 50 ms while it
 waits for a datagram) and trips with reason ``OPERATOR``.
 
-``stst serve --monitor`` serves the page from a process of its own
-(:class:`~stst.monitor.process.PageProcess`).
+``stst serve --monitor`` serves the page from that process of its own.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from stst.errors import check_positive
 from stst.monitor.abort import ABORT_TEXT
 from stst.monitor.feed import Frame, FrameBuffer, percentiles
+
+if TYPE_CHECKING:
+    from stst.monitor.process import PageProcess
 
 __all__ = ["ServerTap"]
 
@@ -74,7 +78,7 @@ def _counts(counts: dict | None) -> str:
 
 
 class ServerTap:
-    """Feed a :class:`~stst.monitor.feed.FrameBuffer` from a running :class:`~stst.realtime.server.TableServer`.
+    """Feed a :class:`~stst.monitor.feed.FrameBuffer` or a :class:`~stst.monitor.process.PageProcess` from a running :class:`~stst.realtime.server.TableServer`.
 
     The tap attaches itself to the server (``server.monitor = tap``: the
     server calls it from then on); once :meth:`TableServer.serve
@@ -83,7 +87,8 @@ class ServerTap:
 
     Parameters
     ----------
-    buffer : FrameBuffer
+    buffer : FrameBuffer or PageProcess
+        Where the frames go.
     server : TableServer
         The server it feeds from (its rate, steps, watchdog, receivers; read on the server's thread),
         not yet serving.
@@ -129,7 +134,7 @@ class ServerTap:
     >>> server.close()
     """
 
-    def __init__(self, buffer: FrameBuffer, server, rate_hz: float = 20.0):
+    def __init__(self, buffer: FrameBuffer | PageProcess, server, rate_hz: float = 20.0):
         self.buffer = buffer
         self.server = server
         self.fs = float(server.hybrid.fs)
