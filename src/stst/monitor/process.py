@@ -204,7 +204,7 @@ class PageProcess:
         deadline = time.monotonic() + timeout
         self.offered += 1
         with self._write_lock:
-            if self._drain(deadline):
+            if not self._gone and self._drain(deadline):
                 self._pending = _message(_flat(frame))
                 if self._drain(deadline):
                     return True
