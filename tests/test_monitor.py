@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shutil
 import subprocess
@@ -382,3 +383,16 @@ def test_cli_monitor_replays_and_stops(tmp_path):
     thread.join(20.0)
     assert done["r"].exit_code == 0, done["r"].output
     assert "http://127.0.0.1:" in done["r"].output
+
+
+def test_monitor_benchmark_reports_the_loops_factor_with_and_without_the_monitor():
+    """``stst bench``'s monitor keys: both factors, the overhead their ratio gives, the tap's share (no timing bound)."""
+    from stst.bench import monitor_benchmark
+
+    with pytest.raises(ParameterError, match="repeat"):
+        monitor_benchmark(repeat=0)
+    r = monitor_benchmark(repeat=1)
+    assert r["monitor_page_server"] is (importlib.util.find_spec("bokeh") is not None)
+    ratio = r["realtime_factor_unmonitored"] / r["realtime_factor_monitored"]
+    assert r["monitor_overhead_pct"] == pytest.approx(100.0 * (ratio - 1.0), rel=1e-9)
+    assert 0.0 < r["monitor_tap_pct"] < 100.0 and r["monitor_frames_dropped"] >= 0  # a starved page drops

@@ -571,9 +571,9 @@ MONITOR_KEYS = ("monitor_overhead_pct", "realtime_factor_monitored", "realtime_f
 MONITOR_SECONDS = 10.0
 """Length of the run :func:`monitor_benchmark` times [s]."""
 
-MONITOR_REPEAT = 5
-"""Runs of each kind ``stst bench`` times for :func:`monitor_benchmark` at least: the best of 5 each
-(runs of the same loop on this 2-vCPU virtual machine differ by up to 20 %, the monitor costs some 1 %)."""
+MONITOR_REPEAT = 7
+"""Runs of each kind ``stst bench`` times for :func:`monitor_benchmark` at least (the fastest counts: runs
+of the same loop on a 2-vCPU virtual machine differ by up to 20 %, the monitor costs some 2 %)."""
 
 
 def monitor_benchmark(repeat: int = 3) -> dict:
@@ -588,15 +588,18 @@ def monitor_benchmark(repeat: int = 3) -> dict:
     from a :class:`~stst.monitor.FrameBuffer` and builds the state, and
     ``monitor_page_server`` is False. No browser is attached (one on the same
     two cores competes with the loop for them, whatever the loop runs).
-    Best of ``repeat`` each, alternated, after a 1 s run that compiles the
-    specimen's kernels.
+    ``repeat`` runs of each, in pairs (the order alternating from pair to
+    pair), after a 1 s run that compiles the specimen's kernels; the fastest
+    run of each counts (a shared host only ever adds time: runs of the same
+    loop on a 2-vCPU virtual machine differ by up to 20 %, and by a factor 2
+    when the host is busy).
 
     ``realtime_factor_monitored`` and ``realtime_factor_unmonitored`` are
     simulated over wall seconds; ``monitor_overhead_pct`` = 100·(unmonitored /
-    monitored factor − 1), target ≤ 5. ``monitor_tap_pct`` is the part of it
-    spent in the tap, in the loop's thread (its calls timed), over the
-    unmonitored run's time; ``monitor_frames_dropped`` the frames the page's
-    socket had no room for in the last monitored run.
+    monitored factor − 1), target ≤ 5. ``monitor_tap_pct`` is the part spent
+    in the tap's calls, in the loop's thread (timed), over the unmonitored
+    run's time (the fastest of each); ``monitor_frames_dropped`` the frames
+    the page's socket had no room for in the last monitored run.
 
     Examples
     --------
@@ -604,6 +607,8 @@ def monitor_benchmark(repeat: int = 3) -> dict:
     ['monitor_frames_dropped', 'monitor_overhead_pct', 'monitor_page_server', 'monitor_tap_pct', \
 'realtime_factor_monitored', 'realtime_factor_unmonitored']
     """
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise ParameterError("repeat", "an integer >= 1", repeat)
     from stst.experiments.earthquake import paper_specimen
     from stst.monitor import LoopTap
 
@@ -619,23 +624,26 @@ def monitor_benchmark(repeat: int = 3) -> dict:
         warnings.simplefilter("ignore")
         test = _paper_stst(paper_specimen(**_BENCH_SPECIMEN), "python")
         test.run(ground, duration=1.0)  # compiled kernels of the specimen: not timed
-        plain = tapped = tap_seconds = np.inf
-        for _ in range(repeat):
-            start = time.perf_counter()
-            test.run(ground, duration=MONITOR_SECONDS)
-            plain = min(plain, time.perf_counter() - start)
-            with _monitor_attached(test, page_server) as sink:
-                tap = _TimedTap(LoopTap(sink, test))
-                start = time.perf_counter()
-                test.run(ground, duration=MONITOR_SECONDS, observer=tap)
-                tapped = min(tapped, time.perf_counter() - start)
-                tap_seconds = min(tap_seconds, tap.seconds)
-            dropped = sink.dropped
+        plain, tapped, in_tap = [], [], []  # wall seconds of each run, and of the tap's calls
+        for i in range(repeat):
+            for monitored in (False, True) if i % 2 == 0 else (True, False):
+                if not monitored:
+                    start = time.perf_counter()
+                    test.run(ground, duration=MONITOR_SECONDS)
+                    plain.append(time.perf_counter() - start)
+                    continue
+                with _monitor_attached(test, page_server) as sink:
+                    tap = _TimedTap(LoopTap(sink, test))
+                    start = time.perf_counter()
+                    test.run(ground, duration=MONITOR_SECONDS, observer=tap)
+                    tapped.append(time.perf_counter() - start)
+                    in_tap.append(tap.seconds)
+                dropped = sink.dropped
     return {
-        "monitor_overhead_pct": 100.0 * (tapped / plain - 1.0),
-        "monitor_tap_pct": 100.0 * tap_seconds / plain,
-        "realtime_factor_monitored": MONITOR_SECONDS / tapped,
-        "realtime_factor_unmonitored": MONITOR_SECONDS / plain,
+        "monitor_overhead_pct": 100.0 * (min(tapped) / min(plain) - 1.0),
+        "monitor_tap_pct": 100.0 * min(in_tap) / min(plain),
+        "realtime_factor_monitored": MONITOR_SECONDS / min(tapped),
+        "realtime_factor_unmonitored": MONITOR_SECONDS / min(plain),
         "monitor_frames_dropped": dropped,
         "monitor_page_server": page_server,
     }

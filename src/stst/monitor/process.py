@@ -15,6 +15,7 @@ that forwarded frames cost the loop some 7 thread switches a frame).
 from __future__ import annotations
 
 import math
+import os
 import pickle
 import select
 import socket
@@ -343,6 +344,7 @@ def _serve_page(fd: int) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's (a trip); the parent stops us
+    _yield_the_cpus()
     sock = socket.socket(fileno=fd)
     fs, limits, port, title, abort_key = _read(sock)
     lock = threading.Lock()
@@ -382,3 +384,19 @@ def _serve_page(fd: int) -> None:
         pass
     finally:
         page.stop()
+
+
+def _yield_the_cpus() -> None:
+    """Run this process only on CPU time the test leaves: SCHED_IDLE where there is one, else nice 19.
+
+    On two vCPUs a real-time server and client leave little; a page process of
+    normal priority took 3 ms time slices from them (the scheduler's), and
+    sessions with it had samples 3-28 ms late that sessions without it did not.
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        try:
+            os.nice(19)
+        except OSError:
+            pass
