@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -192,8 +191,6 @@ def test_derived_abort_keys_differ_per_run():
         AbortControl.derived(b"short", print)
 
 
-CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
-
 RECORDER = """
 const D = Bokeh.documents[0], s = D.get_model_by_name('signals'), r = D.get_model_by_name('readout');
 window.__updates = [];
@@ -202,31 +199,6 @@ window.__trip = null;
 r.change.connect(() => { if (window.__trip === null && r.data.text[0].includes('TRIPPED')) window.__trip = Date.now(); });
 return true;
 """
-
-
-FIND_BUTTON = """
-const find = (root) => {
-  const hit = root.querySelector('button.bk-btn-danger');
-  if (hit) return hit;
-  for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const h = find(el.shadowRoot); if (h) return h; }
-  return null;
-};
-return find(document);
-"""  # Bokeh draws its widgets inside shadow roots
-
-
-def _browser():
-    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (the test extra)")
-    from selenium.webdriver.chrome.options import Options
-    from selenium.webdriver.chrome.service import Service
-
-    if CHROMIUM is None or DRIVER is None:
-        pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
-    options = Options()
-    options.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1000,1300"):
-        options.add_argument(arg)
-    return webdriver.Chrome(service=Service(DRIVER), options=options)
 
 
 def _wait(driver, condition, timeout: float = 10.0):
@@ -274,74 +246,71 @@ TRIES = 3
 """Trips timed: the best counts (a latency through a shared scheduler; every one is printed)."""
 
 
-def test_page_in_headless_chromium(tmp_path):
+def test_page_in_headless_chromium(tmp_path, chromium):
     pytest.importorskip("bokeh")
-    driver = _browser()
-    try:
-        # a 10 s run paced at real time: the plots update, the page's numbers are the run's own metrics
-        test = build(load_config(configured(tmp_path)))
-        result, tap, server, offset = _watch(driver, test)
-        updates = driver.execute_script("return window.__updates")
-        t0 = (tap.started + offset) * 1e3
-        during = [(wall, t) for wall, t in updates if t0 + 1e3 <= wall <= t0 + 9e3]  # 8 s of the run
-        rate = len(during) / 8.0  # drawn by the browser
-        shown = _readout(driver)
-        sent = int(shown["updates"].split()[-1])
-        sent_rate = sent / (tap.last_call - tap.started + 0.5)  # sent by the server
-        print(f"page updates while running: {sent_rate:.1f} per second sent, {rate:.1f} drawn by the browser")
-        # 15.7-17.6 sent, 17.0-18.6 drawn per second on an idle 2-core machine, 8.6-13 beside other work
-        # (docs/monitor.md); the bounds leave room for a loaded machine
-        assert sent_rate >= 5.0
-        assert rate >= 3.0
-        assert during[-1][1] > during[0][1] + 2.0  # the plots advance with the run
-        summary = result.summary
-        assert shown["nrmse_d"] == f"NRMSE d [%]: {summary['tracking_d_nrmse_pct']:.2f}"
-        assert shown["nrmse_a"] == f"NRMSE a [%]: {summary['tracking_a_nrmse_pct']:.2f}"
-        assert shown["status"] == "status: ok"
-        fast = result["fast"]
-        error_mm = 1e3 * np.sqrt(np.mean((fast["table_d"] - fast["target_d"]) ** 2))
-        assert shown["error_rms"] == f"error RMS [mm]: {error_mm:.4f}"
-        window = round(DELAY_WINDOW_S * test.hybrid.fs)  # the page's delay: the last window of the run
-        lag = delay(
-            fast["target_d"][-window:], fast["table_d"][-window:], test.hybrid.fs, max_delay_s=DELAY_MAX_S
-        )
-        assert shown["delay_ms"] == f"delay [ms]: {1e3 * lag:.2f}"
+    driver = chromium
+    # a 10 s run paced at real time: the plots update, the page's numbers are the run's own metrics
+    test = build(load_config(configured(tmp_path)))
+    result, tap, server, offset = _watch(driver, test)
+    updates = driver.execute_script("return window.__updates")
+    t0 = (tap.started + offset) * 1e3
+    during = [(wall, t) for wall, t in updates if t0 + 1e3 <= wall <= t0 + 9e3]  # 8 s of the run
+    rate = len(during) / 8.0  # drawn by the browser
+    shown = _readout(driver)
+    sent = int(shown["updates"].split()[-1])
+    sent_rate = sent / (tap.last_call - tap.started + 0.5)  # sent by the server
+    print(f"page updates while running: {sent_rate:.1f} per second sent, {rate:.1f} drawn by the browser")
+    # 15.7-17.6 sent, 17.0-18.6 drawn per second on an idle 2-core machine, 8.6-13 beside other work
+    # (docs/monitor.md); the bounds leave room for a loaded machine
+    assert sent_rate >= 5.0
+    assert rate >= 3.0
+    assert during[-1][1] > during[0][1] + 2.0  # the plots advance with the run
+    summary = result.summary
+    assert shown["nrmse_d"] == f"NRMSE d [%]: {summary['tracking_d_nrmse_pct']:.2f}"
+    assert shown["nrmse_a"] == f"NRMSE a [%]: {summary['tracking_a_nrmse_pct']:.2f}"
+    assert shown["status"] == "status: ok"
+    fast = result["fast"]
+    error_mm = 1e3 * np.sqrt(np.mean((fast["table_d"] - fast["target_d"]) ** 2))
+    assert shown["error_rms"] == f"error RMS [mm]: {error_mm:.4f}"
+    window = round(DELAY_WINDOW_S * test.hybrid.fs)  # the page's delay: the last window of the run
+    lag = delay(
+        fast["target_d"][-window:], fast["table_d"][-window:], test.hybrid.fs, max_delay_s=DELAY_MAX_S
+    )
+    assert shown["delay_ms"] == f"delay [ms]: {1e3 * lag:.2f}"
+    server.stop()
+
+    # an envelope violation: a 5 mm stroke limit trips the interlock; the page says so within 0.5 s
+    config = configured(tmp_path, 10.0, "[table.limits]\nstroke_m = 0.005\n", "trip.toml")
+    latencies = []
+    for _ in range(TRIES):
+        result, tap, server, offset = _watch(driver, build(load_config(config)))
+        trip = result.summary["abort"]
+        assert trip is not None and trip["limit"] == "stroke"
+        shown = driver.execute_script("return window.__trip")
+        assert shown is not None, "the page never showed the trip"
+        readout = _readout(driver)
+        assert readout["status"].startswith("INTERLOCK TRIPPED: aborted at t = ")
+        assert readout["nrmse_d"] == "NRMSE d [%]: — (run aborted)"  # as the summary: no tracking quoted
+        tripped_at = (tap.last_call + offset) * 1e3  # the loop's last step: the one that tripped
+        latencies.append(shown - tripped_at)
+        print(f"trip at t = {trip['time_s']:.3f} s shown {latencies[-1]:.0f} ms after it")
+        if latencies[-1] <= 500.0:
+            break
         server.stop()
-
-        # an envelope violation: a 5 mm stroke limit trips the interlock; the page says so within 0.5 s
-        config = configured(tmp_path, 10.0, "[table.limits]\nstroke_m = 0.005\n", "trip.toml")
-        latencies = []
-        for _ in range(TRIES):
-            result, tap, server, offset = _watch(driver, build(load_config(config)))
-            trip = result.summary["abort"]
-            assert trip is not None and trip["limit"] == "stroke"
-            shown = driver.execute_script("return window.__trip")
-            assert shown is not None, "the page never showed the trip"
-            readout = _readout(driver)
-            assert readout["status"].startswith("INTERLOCK TRIPPED: aborted at t = ")
-            assert readout["nrmse_d"] == "NRMSE d [%]: — (run aborted)"  # as the summary: no tracking quoted
-            tripped_at = (tap.last_call + offset) * 1e3  # the loop's last step: the one that tripped
-            latencies.append(shown - tripped_at)
-            print(f"trip at t = {trip['time_s']:.3f} s shown {latencies[-1]:.0f} ms after it")
-            if latencies[-1] <= 500.0:
-                break
-            server.stop()
-        ARTEFACTS.mkdir(parents=True, exist_ok=True)
-        driver.save_screenshot(str(ARTEFACTS / "monitor.png"))
-        print(f"screenshot: {ARTEFACTS / 'monitor.png'}")
-        server.stop()
-        assert min(latencies) <= 500.0, latencies
-    finally:
-        driver.quit()
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    driver.save_screenshot(str(ARTEFACTS / "monitor.png"))
+    print(f"screenshot: {ARTEFACTS / 'monitor.png'}")
+    server.stop()
+    assert min(latencies) <= 500.0, latencies
 
 
-def test_abort_button_in_headless_chromium():
+def test_abort_button_in_headless_chromium(chromium, abort_button):
     """The page signs a click with the key in its address (Web Crypto); Python checks the tag: one abort."""
     pytest.importorskip("bokeh")
     from stst.monitor.abort import ABORT_TEXT, AbortControl
     from stst.monitor.page import MonitorServer
 
-    driver = _browser()
+    driver = chromium
     asked: list[str] = []
     control = AbortControl(asked.append)
     server = MonitorServer(FrameBuffer(), fs=2048.0, abort=control)
@@ -350,7 +319,7 @@ def test_abort_button_in_headless_chromium():
         for url in (server.url, server.operator_url):  # without the key, then with it
             driver.get(url)
             driver.refresh()  # a new fragment alone does not reload the page
-            _wait(driver, lambda: driver.execute_script(FIND_BUTTON)).click()
+            _wait(driver, lambda: abort_button(driver)).click()
             _wait(driver, lambda: asked or sum(control.rejected.values()) >= 1)
         assert asked == [ABORT_TEXT]
         assert control.rejected == {"malformed": 1, "unauthenticated": 0, "replayed": 0}
@@ -359,7 +328,6 @@ def test_abort_button_in_headless_chromium():
         )
     finally:
         server.stop()
-        driver.quit()
 
 
 def test_cli_monitor_replays_and_stops(tmp_path):

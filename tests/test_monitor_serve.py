@@ -91,6 +91,29 @@ class Consumer:
             self.state.consume(frame)
 
 
+def _against(server, config, key_file, serve=None):
+    """Run a client of ``config`` against ``server`` (serving on a thread: ``serve()``, default ``server.serve``).
+
+    Returns (what ``serve`` returned, the client's result).
+    """
+    done = {}
+    thread = threading.Thread(
+        target=lambda: done.setdefault("summary", (serve or server.serve)()), daemon=True
+    )
+    thread.start()
+    result = RealtimeClient(
+        build(load_config(config)),
+        config.read_bytes(),
+        load_key(key_file),
+        server.url,
+        grace_s=0.05,
+        abort_after=10**6,
+    ).run()
+    thread.join(30.0)
+    assert not thread.is_alive(), "the server did not end its session"
+    return done["summary"], result
+
+
 def _session(tmp_path, key_file, duration_s, maxsize=8, pause_s=0.0, during=None):
     """One monitored session: the server (and its tap) on a thread, the client here.
 
@@ -105,28 +128,21 @@ def _session(tmp_path, key_file, duration_s, maxsize=8, pause_s=0.0, during=None
     buffer = FrameBuffer(maxsize)
     tap = ServerTap(buffer, server)
     consumer = Consumer(buffer, test.hybrid.fs, test.hybrid.table.limits, pause_s)
-    done = {}
 
     def serve():
-        done["summary"] = server.serve()
-        tap.finish(done["summary"])
+        summary = server.serve()
+        tap.finish(summary)
+        return summary
 
-    thread = threading.Thread(target=serve, daemon=True)
-    thread.start()
     helper = None
     if during is not None:
         helper = threading.Thread(target=during, args=(server, tap), daemon=True)
         helper.start()
-    client = RealtimeClient(
-        build(load_config(config)), config.read_bytes(), key, server.url, grace_s=0.05, abort_after=10**6
-    )
-    result = client.run()
-    thread.join(30.0)
-    assert not thread.is_alive(), "the server did not end its session"
+    summary, result = _against(server, config, key_file, serve)
     if helper is not None:
         helper.join(10.0)
     consumer.drain()
-    return done["summary"], result, consumer, tap, buffer, read_log(log_path)
+    return summary, result, consumer, tap, buffer, read_log(log_path)
 
 
 def _nrmse_pct(fast, column):
@@ -246,19 +262,7 @@ def test_the_server_looks_at_the_abort_before_every_sample(tmp_path, key_file):
     server = TableServer(
         test, config.read_bytes(), load_key(key_file), bind="127.0.0.1:0", watchdog_s=2.0, monitor=monitor
     )
-    done = {}
-    thread = threading.Thread(target=lambda: done.setdefault("summary", server.serve()), daemon=True)
-    thread.start()
-    result = RealtimeClient(
-        build(load_config(config)),
-        config.read_bytes(),
-        load_key(key_file),
-        server.url,
-        grace_s=0.05,
-        abort_after=10**6,
-    ).run()
-    thread.join(30.0)
-    summary = done["summary"]
+    summary, result = _against(server, config, key_file)
     assert summary["trip"]["reason"] == "OPERATOR" and summary["trip"]["description"] == "stop"
     assert summary["trip"]["time_s"] * FS == 1003  # tripped before the next sample, not the next step
     assert summary["steps_done"] == 125 and monitor.published == [1003]  # the monitor heard at once
@@ -297,20 +301,9 @@ def test_a_server_without_monitor_is_unchanged_by_the_hooks(tmp_path, key_file):
     test = build(load_config(config))
     server = TableServer(test, config.read_bytes(), load_key(key_file), bind="127.0.0.1:0", watchdog_s=2.0)
     assert server.monitor is None
-    done = {}
-    thread = threading.Thread(target=lambda: done.setdefault("summary", server.serve()), daemon=True)
-    thread.start()
-    result = RealtimeClient(
-        build(load_config(config)),
-        config.read_bytes(),
-        load_key(key_file),
-        server.url,
-        grace_s=0.05,
-        abort_after=10**6,
-    ).run()
-    thread.join(30.0)
-    assert result.summary["status"] == "ok" and done["summary"]["status"] == "ok"
-    assert done["summary"]["samples"] == 128 * 8
+    summary, result = _against(server, config, key_file)
+    assert result.summary["status"] == "ok" and summary["status"] == "ok"
+    assert summary["samples"] == 128 * 8
 
 
 def test_cli_monitor_options_need_monitor(tmp_path, key_file, monkeypatch):
@@ -428,16 +421,6 @@ def test_cli_serve_monitor_serves_the_page_for_the_session(tmp_path, key_file):
     assert result.summary["status"] == "ok" and json.loads(out)["status"] == "ok"
 
 
-FIND_BUTTON = """
-const find = (root) => {
-  const hit = root.querySelector('button.bk-btn-danger');
-  if (hit) return hit;
-  for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const h = find(el.shadowRoot); if (h) return h; }
-  return null;
-};
-return find(document);
-"""  # Bokeh draws its widgets inside shadow roots
-
 READOUT = """
 const r = Bokeh.documents.length && Bokeh.documents[0].get_model_by_name('readout');
 return r ? r.data.text.join(' | ') : '';
@@ -452,28 +435,17 @@ def _wait(condition, timeout_s=30.0):
     return value
 
 
-def test_the_page_abort_button_trips_stst_serve_in_headless_chromium(tmp_path, key_file):
+def test_the_page_abort_button_trips_stst_serve_in_headless_chromium(
+    tmp_path, key_file, chromium, abort_button
+):
     """The operator's address opens the page; a click on its button trips the server, which ramps to rest."""
-    import shutil
-
     pytest.importorskip("bokeh", reason="the monitor extra (Bokeh) is not installed")
-    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (the test extra)")
-    from selenium.webdriver.chrome.options import Options
-    from selenium.webdriver.chrome.service import Service
-
-    chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
-    if chromium is None or driver_path is None:
-        pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
     config = _config(tmp_path, 30.0)
     argv = [*CLI, "serve", str(config), "--key-file", str(key_file), "--bind", "127.0.0.1:0", "--json"]
     argv += ["--watchdog-s", "2", "--monitor", "--monitor-port", "0", "--allow-abort"]
     argv += ["--monitor-hold-s", "3"]
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    options = Options()
-    options.binary_location = chromium
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1000,1300"):
-        options.add_argument(arg)
-    driver = webdriver.Chrome(service=Service(driver_path), options=options)
+    driver = chromium
     try:
         lines, url, operator = [], None, None
         while url is None:
@@ -485,7 +457,7 @@ def test_the_page_abort_button_trips_stst_serve_in_headless_chromium(tmp_path, k
             if match := re.search(r"listening on (udp://\S+)", line):
                 url = match[1]
         driver.get(operator)
-        button = _wait(lambda: driver.execute_script(FIND_BUTTON))
+        button = _wait(lambda: abort_button(driver))
         client = RealtimeClient(
             build(load_config(config)),
             config.read_bytes(),
@@ -503,7 +475,6 @@ def test_the_page_abort_button_trips_stst_serve_in_headless_chromium(tmp_path, k
         shown = _wait(lambda: "TRIPPED" in (text := driver.execute_script(READOUT)) and text, timeout_s=10.0)
         out, err = process.communicate(timeout=60)
     finally:
-        driver.quit()
         if process.poll() is None:
             process.kill()
             process.communicate()
