@@ -355,11 +355,12 @@ def test_cli_monitor_replays_and_stops(tmp_path):
 
 def test_monitor_benchmark_reports_the_loops_factor_with_and_without_the_monitor():
     """``stst bench``'s monitor keys: both factors, the overhead their ratio gives, the tap's share (no timing bound)."""
-    from stst.bench import monitor_benchmark
+    from stst.bench import MONITOR_KEYS, monitor_benchmark
 
     with pytest.raises(ParameterError, match="repeat"):
         monitor_benchmark(repeat=0)
     r = monitor_benchmark(repeat=1)
+    assert sorted(r) == sorted(MONITOR_KEYS)
     assert r["monitor_page_server"] is (importlib.util.find_spec("bokeh") is not None)
     ratio = r["realtime_factor_unmonitored"] / r["realtime_factor_monitored"]
     assert r["monitor_overhead_pct"] == pytest.approx(100.0 * (ratio - 1.0), rel=1e-9)

@@ -565,7 +565,14 @@ def loop_benchmarks(repeat: int = 3) -> dict:
     return result
 
 
-MONITOR_KEYS = ("monitor_overhead_pct", "realtime_factor_monitored", "realtime_factor_unmonitored")
+MONITOR_KEYS = (
+    "monitor_overhead_pct",
+    "monitor_tap_pct",
+    "realtime_factor_monitored",
+    "realtime_factor_unmonitored",
+    "monitor_frames_dropped",
+    "monitor_page_server",
+)
 """The monitor's keys of ``stst bench --json`` (:func:`monitor_benchmark`)."""
 
 MONITOR_SECONDS = 10.0
