@@ -26,7 +26,7 @@ MONITOR_PORT = 47180
 REALTIME_MONITOR_PORT = 47181
 """The page's default port of ``stst run --realtime --monitor``: beside ``stst serve --monitor``'s."""
 
-__all__ = ["load_run", "link_text", "monitored_run"]
+__all__ = ["load_run", "link_text", "monitored_run", "start_page"]
 
 
 def link_text(summary: dict) -> str | None:
@@ -143,6 +143,24 @@ def monitor_command(
         stop.set()
 
 
+def start_page(
+    fs: float, limits, port: int, title: str, protocol_key: bytes | None = None, allow_abort=False
+):
+    """Start a run's monitor page in its own process (``--monitor``); ParameterError naming --monitor if it cannot.
+
+    Started before the run's sockets and log exist; the arguments are
+    :func:`~stst.monitor.process.monitor_page`'s.
+    """
+    from stst.monitor.process import monitor_page
+
+    page = monitor_page(fs, limits, port, title, protocol_key, allow_abort)
+    try:
+        page.start()
+    except RuntimeError as err:
+        raise ParameterError("--monitor", "a monitor page that starts", Described(str(err))) from err
+    return page
+
+
 def monitored_run(test, port: int, speed: float, label: str):
     """Run a configured test (``stst run --monitor``) paced at ``speed`` × real time with the page served.
 
@@ -152,18 +170,13 @@ def monitored_run(test, port: int, speed: float, label: str):
     """
     from stst.monitor import LoopTap
     from stst.monitor.page import UPDATE_MS
-    from stst.monitor.process import monitor_page
 
     if test.hybrid is None:
         raise ParameterError(
             "--monitor", "an STST (test kind 'stst'; the STT has no monitor yet)", test.config["test"]["kind"]
         )
     hybrid = test.hybrid
-    page = monitor_page(hybrid.fs, getattr(hybrid.table, "limits", None), port, f"stst monitor: {label}")
-    try:
-        page.start()
-    except RuntimeError as err:
-        raise ParameterError("--monitor", "a monitor page that starts", Described(str(err))) from err
+    page = start_page(hybrid.fs, getattr(hybrid.table, "limits", None), port, f"stst monitor: {label}")
     typer.echo(f"stst run --monitor: {page.url} (read-only; page process {page.pid})", err=True)
     try:
         tap = LoopTap(page, hybrid, speed=speed)

@@ -27,7 +27,7 @@ from stst.cli._app import (
     stdout_console,
     user_errors,
 )
-from stst.cli.monitor import MONITOR_PORT
+from stst.cli.monitor import MONITOR_PORT, start_page
 from stst.errors import Described, ParameterError, check_nonnegative
 
 MONITOR_HOLD_S = 2.0
@@ -147,9 +147,9 @@ def serve_command(
         test = build(load_config(config))
         page = None
         if monitor:
-            page = _start_page(
+            page = start_page(
                 test.hybrid.fs,
-                test,
+                getattr(test.hybrid.table, "limits", None),
                 MONITOR_PORT if monitor_port is None else monitor_port,
                 f"stst serve: {config.name}",
                 key,
@@ -220,18 +220,6 @@ def serve_command(
         raise typer.Exit(code=1)
 
 
-def _start_page(fs: float, test, port: int, title: str, key: bytes, allow_abort: bool):
-    """Start a real-time run's monitor page (its own process); ParameterError naming --monitor if it cannot."""
-    from stst.monitor.process import monitor_page
-
-    page = monitor_page(fs, getattr(test.hybrid.table, "limits", None), port, title, key, allow_abort)
-    try:
-        page.start()  # before the run's sockets and log exist
-    except RuntimeError as err:
-        raise ParameterError("--monitor", "a monitor page that starts", Described(str(err))) from err
-    return page
-
-
 def _announce(command: str, page) -> None:
     how = "abort enabled: the address holds its key" if page.abort else "read-only"
     typer.echo(f"{command}: {page.operator_url} ({how}; page process {page.pid})", err=True)
@@ -298,7 +286,8 @@ def run_realtime(
                 expected = "an STST (test kind 'stst'; the STT has no monitor yet)"
                 raise ParameterError("--monitor", expected, test.config["test"]["kind"])
             title = f"stst monitor: {config.name} (real time against {controller})"
-            page = _start_page(1.0 / test.hybrid.dt, test, monitor_port, title, key, allow_abort)
+            limits = getattr(test.hybrid.table, "limits", None)
+            page = start_page(1.0 / test.hybrid.dt, limits, monitor_port, title, key, allow_abort)
             tap = ClientTap(page, test)
             page.on_abort = tap.request_abort
             _announce("stst run --realtime --monitor", page)
