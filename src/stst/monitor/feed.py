@@ -6,8 +6,9 @@ counter, whether 1/``rate_hz`` of simulated time (and of wall-clock time) has
 passed since its last frame; only then it copies the samples recorded since
 the last frame it *delivered* into a :class:`Frame` and offers it, without
 blocking, to a :class:`FrameBuffer` or to the page's process
-(:class:`~stst.monitor.process.PageProcess`). A full buffer drops the frame and the tap keeps its cursor,
-so the next frame carries those samples too: frames are dropped, samples never.
+(:class:`~stst.monitor.process.PageProcess`). A full buffer drops the frame
+and the tap keeps its cursor, so the next frame carries those samples too:
+frames are dropped, samples never.
 A :class:`MonitorState` on the server's side takes the frames and keeps what
 the page shows (the last seconds of each signal, running tracking error and
 normalised RMS error over *every* sample, the cross-correlation delay over a
@@ -35,12 +36,15 @@ import queue
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from stst.envelope import LIMIT_NAMES, LIMIT_UNITS
 from stst.errors import ParameterError, check_positive
+
+if TYPE_CHECKING:
+    from stst.monitor.process import PageProcess
 
 __all__ = ["Frame", "FrameBuffer", "LoopTap", "MonitorState", "frames_from_result", "percentiles", "replay"]
 
@@ -166,7 +170,8 @@ class LoopTap:
 
     Parameters
     ----------
-    buffer : FrameBuffer
+    buffer : FrameBuffer or PageProcess
+        Where the frames go.
     test : HybridTest
     rate_hz : float
         Frames per simulated second, and per wall-clock second at most (on
@@ -199,7 +204,9 @@ class LoopTap:
     (2049, 'ok', 0)
     """
 
-    def __init__(self, buffer: FrameBuffer, test, rate_hz: float = 20.0, speed: float | None = None):
+    def __init__(
+        self, buffer: FrameBuffer | PageProcess, test, rate_hz: float = 20.0, speed: float | None = None
+    ):
         self.buffer = buffer
         self.fs = float(test.fs)
         self.n = int(test.n)
