@@ -1,4 +1,10 @@
-"""Output paths are checked before anything runs: a file, a file as parent, a read-only folder."""
+"""Output paths are checked before anything runs: a file, a file as parent, a read-only folder.
+
+"Before anything runs" is checked by what happened, never by how long it took: the function
+that would start the run is replaced by a tripwire (in this process with monkeypatch, in a
+fresh process by :data:`FRESH_CLI`, which leaves a marker file when tripped), and the command
+must exit 2 with its one ``error:`` line, no progress line and nothing written.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,6 @@ import errno
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -33,31 +38,74 @@ def _error_lines(result) -> list[str]:
     return [line for line in result.stderr.splitlines() if line.strip()]
 
 
-def test_run_out_an_existing_file_fails_fast_in_a_fresh_process(tmp_path):
-    target = tmp_path / "results"
-    target.write_text("not a folder")
-    start = time.perf_counter()
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            "from stst.cli import main; main()",
-            "run",
-            str(EXAMPLES / "paper_stst_tvc.toml"),
-            "--out",
-            str(target),
-        ],
+FRESH_CLI = """
+import sys
+from pathlib import Path
+
+import {module} as target
+
+
+def tripwire(*args, **kwargs):
+    Path({marker!r}).write_text("the run started")
+    raise SystemExit(3)
+
+
+target.{name} = tripwire
+from stst.cli import main
+
+main()
+"""
+"""A fresh ``stst`` process whose ``{module}.{name}`` (what starts the run) leaves ``{marker}`` if called."""
+
+HANG_GUARD_S = 120
+"""subprocess ``timeout=`` of the fresh-process tests: bounds the wait; not a verdict."""
+
+
+def _fresh_cli(args, module: str, name: str, marker: Path, **env: str) -> subprocess.CompletedProcess:
+    """Run ``stst ARGS`` in a fresh interpreter with the tripwire on ``module.name`` (and ``env`` set)."""
+    code = FRESH_CLI.format(module=module, name=name, marker=str(marker))
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
         capture_output=True,
         text=True,
-        timeout=60,
-        env={**os.environ, "COLUMNS": "200"},
+        timeout=HANG_GUARD_S,  # bounds the wait; not a verdict
+        check=False,
+        env={**os.environ, "COLUMNS": "200", **env},
     )
-    assert time.perf_counter() - start < 10
+
+
+def test_run_out_an_existing_file_is_refused_before_the_run_in_a_fresh_process(tmp_path):
+    # Reference: a tripwire on stst.config.build, which builds the test `stst run` would run; the
+    # refusal must come first: exit 2, the one error line and no progress line, the file untouched.
+    target = tmp_path / "results"
+    target.write_text("not a folder")
+    marker = tmp_path / "started"
+    args = ["run", str(EXAMPLES / "paper_stst_tvc.toml"), "--out", str(target)]
+    proc = _fresh_cli(args, "stst.config", "build", marker)
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert lines == [f"error: out: expected a writable folder, got '{target}' (is a file)"]
     assert proc.stdout == ""
+    assert not marker.exists()
     assert target.read_text() == "not a folder"
+    assert sorted(tmp_path.iterdir()) == [target]  # nothing written beside it
+
+
+@pytest.mark.parametrize(
+    ("command", "module", "name"),
+    [
+        (["run", str(EXAMPLES / "paper_stst_tvc.toml")], "stst.config", "build"),
+        (["paper"], "stst.experiments.paper", "run_paper"),
+    ],
+    ids=["run", "paper"],
+)
+def test_the_fresh_process_tripwire_catches_a_run(tmp_path, motions_dir, command, module, name):
+    # The tripwires can fail: with a writable --out the run starts, the marker appears, exit 3.
+    marker = tmp_path / "started"
+    args = [*command, "--out", str(tmp_path / "out")]
+    proc = _fresh_cli(args, module, name, marker, STST_MOTIONS=str(motions_dir))
+    assert proc.returncode == 3, proc.stderr
+    assert marker.read_text() == "the run started"
 
 
 def test_run_out_an_existing_file_starts_no_simulation(tmp_path, monkeypatch):
@@ -85,9 +133,7 @@ def test_paper_out_on_a_read_only_file_system_starts_no_simulation(tmp_path, mon
 
     monkeypatch.setattr(stst.experiments.paper, "run_paper", _must_not_run)
     monkeypatch.setattr(cli_app, "_probe", _read_only)
-    start = time.perf_counter()
     result = runner.invoke(app, ["paper", "--out", str(tmp_path / "new"), "--duration", "1"])
-    assert time.perf_counter() - start < 10
     assert result.exit_code == 2
     (line,) = _error_lines(result)
     assert line.startswith(f"error: out: expected a writable folder, got '{tmp_path / 'new'}'")
@@ -164,24 +210,16 @@ def read_only_mount(tmp_path):
     subprocess.run(["umount", str(folder)], check=False)
 
 
-def test_paper_out_on_a_real_read_only_file_system_fails_fast(read_only_mount):
-    start = time.monotonic()
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            "from stst.cli import main; main()",
-            "paper",
-            "--out",
-            str(read_only_mount / "x"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
+def test_paper_out_on_a_real_read_only_file_system_is_refused_before_the_run(read_only_mount, tmp_path):
+    # Reference: a tripwire on stst.experiments.paper.run_paper in a fresh process; the refusal
+    # must come first: exit 2, the one error line (no stage's progress line), nothing run.
+    marker = tmp_path / "started"
+    result = _fresh_cli(
+        ["paper", "--out", str(read_only_mount / "x")], "stst.experiments.paper", "run_paper", marker
     )
-    assert result.returncode == 2 and time.monotonic() - start < 10.0
+    assert result.returncode == 2, result.stderr
     assert result.stderr.splitlines() == [
         f"error: out: expected a writable folder, got '{read_only_mount / 'x'}' "
         f"(read-only file system in '{read_only_mount}')"
     ]
+    assert result.stdout == "" and not marker.exists()

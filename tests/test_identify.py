@@ -197,13 +197,52 @@ def test_one_low_frequency_test_cannot_separate_omega0_and_xi0():
     assert fit.reasons == {"omega0": reason, "xi0": reason}
     assert fit.warnings.count(reason) == 1  # one warning for both
     assert fit.std_errors["omega0"] == np.inf and fit.to_dict()["std_errors"]["omega0"] is None
-    # the amplitude alone (ratio → 1 at low frequency) identifies nothing
+
+
+def test_one_amplitude_datum_identifies_nothing_and_says_why_consistently():
+    # Reference: at 0.01 Hz the amplitude ratio is 1 − O((ω/ω0)²), so one datum (σ = 1 %) moves by
+    # about 1e-3 σ per unit of log Kv and less for ω0 and ξ0: a 1×3 Jacobian of rank 1 whose
+    # strongest direction carries a relative standard error of the order of 1/1e-3 = 1000 × 100 %.
+    # Where the fit stops in the 2-D null space is arbitrary, so Kv's share in it lies near the
+    # 0.1 threshold and falls on either side on different processors (_WEAK_SHARE): the verdict
+    # "nothing identified" is what the data fix; the reason given for each parameter must agree
+    # with its cause, whichever it is.
+    data = synthetic_sine_data(TRUTH, PAPER_PID_GAINS, FS, [0.01])
     amplitude_only = SineTestData([0.01], data.amplitude_ratio, [np.nan])
     none = calibrate_sine(
         [SineExperiment(PAPER_PID_GAINS, amplitude_only)], PlantParameters(30.0, 100.0, 0.3), FS
     )
     assert none.none_identifiable and none.to_dict()["identifiable"] is False
-    assert "kv has a relative standard error of" in none.reasons["kv"]
+    assert none.jacobian_rank == 1 and none.condition_number == np.inf
+    singular = [k for k, cause in none.causes.items() if cause == "singular"]
+    assert set(none.causes) == set(PLANT_PARAMETERS) and len(singular) >= 2
+    for name, cause in none.causes.items():
+        if cause == "singular":
+            assert none.reasons[name] == f"Jacobian rank 1 of 3: {_and_list(singular)} cannot be separated"
+            assert none.std_errors[name] == np.inf
+        else:
+            assert cause == "std_error" and name not in singular
+            relative = none.relative_std_errors[name]
+            assert relative > 100.0  # far above MAX_RELATIVE_STD_ERROR = 1: 1e4 % or more
+            assert none.reasons[name].startswith(f"{name} has a relative standard error of")
+
+
+def _and_list(names):
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def test_a_parameter_outside_the_null_space_is_judged_by_its_standard_error():
+    # Both sides of _WEAK_SHARE, far from it: a 1×3 Jacobian that depends on kv alone leaves kv with
+    # no share in the null space (its relative standard error is 1/|J| = 1000 × 100 %, since m = n
+    # gives s² = 1), while one with equal columns puts every parameter at share √(2/3) = 0.82.
+    values = {"kv": 33.0, "omega0": 113.0, "xi0": 0.12}
+    alone = assess_identifiability([[1e-3, 0.0, 0.0]], [0.0], values)
+    assert alone.causes == {"kv": "std_error", "omega0": "singular", "xi0": "singular"}
+    assert alone.relative_std_errors["kv"] == pytest.approx(1e3, rel=1e-12)
+    assert alone.reasons["omega0"] == "Jacobian rank 1 of 3: omega0 and xi0 cannot be separated"
+    equal = assess_identifiability([[1e-3, 1e-3, 1e-3]], [0.0], values)
+    assert equal.causes == dict.fromkeys(values, "singular")
+    assert equal.reasons["kv"] == "Jacobian rank 1 of 3: kv, omega0 and xi0 cannot be separated"
 
 
 def test_assess_identifiability_against_closed_forms():

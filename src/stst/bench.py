@@ -1,10 +1,11 @@
-"""Speed measurements of the blocks and loops (``stst bench``; never asserted in tests).
+"""Speed measurements of the blocks and loops (``stst bench``; the speeds are never asserted in tests).
 
 Each case runs a fixed amount of simulated time at the paper's rates and reports
 wall-clock seconds (best of ``repeat``), samples per second and the real-time
 factor (simulated seconds per wall-clock second; above 1 the loop could run a
 test in real time on this machine). The numbers are for this interpreter and
-machine: they say where the time goes, they prove nothing elsewhere.
+machine: they say where the time goes, they prove nothing elsewhere. Every
+duration is read from :data:`clock`, which tests replace with a scripted fake.
 
 :func:`loop_benchmarks` times the paper's whole STST on the compiled loop against wall
 time and against the Python reference loop (same run, largest difference).
@@ -37,6 +38,7 @@ import numpy as np
 from stst.errors import ParameterError, check_positive
 
 __all__ = [
+    "clock",
     "CASES",
     "run_benchmarks",
     "ns_benchmarks",
@@ -46,6 +48,15 @@ __all__ = [
     "monitor_benchmark",
     "MONITOR_KEYS",
 ]
+
+
+clock: Callable[[], float] = time.perf_counter
+"""The timer of every measurement made in this process [s] (default :func:`time.perf_counter`).
+
+Each timed function looks it up when it runs, so a test can put a scripted fake in its
+place (``monkeypatch.setattr(stst.bench, "clock", fake)``) and check the reported
+seconds, rates and "fastest of ``repeat``" against durations it knows. The OpenSees
+child process keeps its own :func:`time.perf_counter`."""
 
 
 def _ground(seconds: float):
@@ -196,9 +207,9 @@ def run_benchmarks(
             run, samples = build(seconds)
             best = np.inf
             for _ in range(repeat):
-                start = time.perf_counter()
+                start = clock()
                 run()
-                best = min(best, time.perf_counter() - start)
+                best = min(best, clock() - start)
         if progress is not None:
             progress(len(rows) + 1, len(names))
         rows.append(
@@ -333,9 +344,9 @@ def _opensees_comparison(repeat: int) -> dict:
     ours()  # compile (or load the cache) outside the timing
     best = np.inf
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         mine = ours()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     if theirs.size != mine.size:
         return {"ns_note": f"OpenSees recorded {theirs.size} samples, we {mine.size}"}
     return {
@@ -361,13 +372,13 @@ def _large_frame_step_us(n_dof: int, min_steps: int = 200, seconds: float = 0.25
     cdm_step_tridiagonal_ground(*tri, Mi, 0.0, k, 0.0, d, d_prev, out)  # compile / load the cache
     times = []
     i = 0
-    clock = time.perf_counter
+    timer = clock  # the module's timer, bound once outside the timed steps
     spent = 0.0
     while i < min_steps or spent < seconds:
         ag, fe = np.sin(w * i), 10.0 * np.cos(w * i)  # a 2 Hz ground motion and interface force
-        start = clock()
+        start = timer()
         cdm_step_tridiagonal_ground(*tri, Mi, ag, k, fe, d, d_prev, out)
-        elapsed = clock() - start
+        elapsed = timer() - start
         times.append(elapsed)
         spent += elapsed
         d_prev, d, out = d, out, d_prev
@@ -484,9 +495,9 @@ def _paper_stst(specimen, engine: str):
 def _best_run(test, ground, repeat: int):
     best, result = np.inf, None
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         result = test.run(ground, duration=LOOP_SECONDS)
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best, result
 
 
@@ -635,15 +646,15 @@ def monitor_benchmark(repeat: int = 3) -> dict:
         for i in range(repeat):
             for monitored in (False, True) if i % 2 == 0 else (True, False):
                 if not monitored:
-                    start = time.perf_counter()
+                    start = clock()
                     test.run(ground, duration=MONITOR_SECONDS)
-                    plain.append(time.perf_counter() - start)
+                    plain.append(clock() - start)
                     continue
                 with _monitor_attached(test, page_server) as sink:
                     tap = _TimedTap(LoopTap(sink, test))
-                    start = time.perf_counter()
+                    start = clock()
                     test.run(ground, duration=MONITOR_SECONDS, observer=tap)
-                    tapped.append(time.perf_counter() - start)
+                    tapped.append(clock() - start)
                     in_tap.append(tap.seconds)
                 dropped = sink.dropped
     return {
@@ -663,9 +674,9 @@ class _TimedTap:
         self.tap, self.seconds = tap, 0.0
 
     def __call__(self, *args) -> None:
-        start = time.perf_counter()
+        start = clock()
         self.tap(*args)
-        self.seconds += time.perf_counter() - start
+        self.seconds += clock() - start
 
 
 @contextlib.contextmanager

@@ -418,6 +418,14 @@ def spectral_radius(closed_loop: control.StateSpace | np.ndarray) -> float:
 
 
 _STABILITY_TOLERANCE = 1e-9
+"""A closed loop with a pole within this distance of the unit circle is refused as not stable.
+
+Two scales bound it. Below: the eigenvalues of the loop's transition matrix (order n ≲ 20,
+entries O(1)) are accurate to about n·eps·‖A‖ ≈ 1e-14, so the verdict of a loop 1e-9 inside the
+circle does not change between processors or BLAS builds. Above: a pole at 1 − 1e-9 decays with
+the time constant 1/(1e-9·fs) ≈ 5e5 s at 2048 Hz, so refusing it loses no loop that settles
+within any test's duration.
+"""
 
 
 def check_closed_loop_stability(table, controller) -> float:

@@ -31,7 +31,12 @@ __all__ = [
 ]
 
 BOUND_RTOL = 1e-3
-"""A parameter within this relative distance of a bound of the fit ended at the bound."""
+"""A parameter within this relative distance of a bound of the fit ended at the bound.
+
+scipy's trust-region-reflective fit keeps its iterates strictly inside the bounds and stops
+within about its ``xtol`` (1e-8) of an active bound in the log-parameters; 1e-3 also catches a
+fit that stopped while still creeping toward the bound, and is far below any distance at which
+a parameter that the data pin would be mistaken for one held by its bound."""
 
 RANK_RTOL = 1e-8
 """Singular values of the Jacobian below this fraction of the largest count as zero.
@@ -46,7 +51,19 @@ MAX_RELATIVE_STD_ERROR = 1.0
 """A parameter with a larger relative standard error (100 %) is not identifiable."""
 
 _WEAK_SHARE = 0.1
-"""A parameter takes part in a null or weak Jacobian direction when its share exceeds this."""
+"""A parameter takes part in a null or weak Jacobian direction when its share exceeds this.
+
+The share of parameter j is the norm of row j of the null (or weak) singular vectors, so
+1 − share² is the diagonal entry R_jj of the model resolution matrix V_r V_rᵀ (Menke,
+*Geophysical Data Analysis: Discrete Inverse Theory*, 2012, §4.2): a share above 0.1 means
+that more than 1 % of the parameter's direction is not resolved by the data.
+
+The share of a parameter that is only partly in the null space depends on where the fit
+stopped along that null space, which is arbitrary (the data do not fix it) and so differs
+between processors and BLAS builds. The verdict for such a parameter is therefore reliable
+only as a whole: it is not identifiable either way, for a rank reason or for its standard
+error (which is infinite, or large, along the unresolved direction).
+"""
 
 
 @dataclass(frozen=True)
