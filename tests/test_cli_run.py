@@ -186,13 +186,15 @@ def test_help_lists_run():
 
 
 def test_an_aborted_test_says_so_keeps_its_files_and_exits_1(tmp_path):
-    # a 0.5 mm stroke is left at once under the synthetic motion: the interlock trips
+    # a 0.5 mm stroke is left at once under the synthetic motion: the step that would command the
+    # table beyond it is refused before any of its samples is given, and the interlock ramps to rest
     cfg = write(tmp_path, SHORT + "pga_m_s2 = 1.0\n[table.limits]\nstroke_m = 0.0005\n")
     result = runner.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "--json", "--no-progress"])
     assert result.exit_code == 1
     summary = json.loads(result.stdout)["summary"]
-    assert summary["status"] == "aborted" and summary["abort"]["limit"] == "stroke"
+    assert summary["status"] == "aborted" and summary["abort"]["limit"] == "target_out_of_range"
     assert summary["tracking_d_correlation_pct"] is None
-    assert f"short.toml: aborted at t = {summary['abort']['time_s']:.3f} s: stroke limit" in result.stderr
+    when = f"short.toml: aborted at t = {summary['abort']['time_s']:.3f} s: target out of range"
+    assert when + ": command displacement" in result.stderr and "never commanded" in result.stderr
     saved = load_hdf5(tmp_path / "out" / "short.h5")
     assert saved.summary["status"] == "aborted" and saved.summary["abort"] == summary["abort"]

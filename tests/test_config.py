@@ -474,8 +474,10 @@ def test_bad_table_limits_are_refused(limits, message):
 def test_an_aborted_run_says_so_in_its_summary_and_quotes_no_tracking():
     data = with_changes(("table.limits", {"stroke_m": 0.002}), ("motion.pga_m_s2", 1.0))
     summary = run_config(config_from_dict(data)).summary
-    assert summary["status"] == "aborted" and summary["abort"]["limit"] == "stroke"
-    assert summary["tracking_d_correlation_pct"] is None and summary["peak_table_displacement_m"] > 0.002
+    # the step whose commands would leave the 2 mm stroke is refused before any is given
+    assert summary["status"] == "aborted" and summary["abort"]["limit"] == "target_out_of_range"
+    assert summary["abort"]["quantity"] == "displacement" and abs(summary["abort"]["value"]) > 0.002
+    assert summary["tracking_d_correlation_pct"] is None and summary["peak_table_displacement_m"] > 0.0
 
 
 def test_compensation_keys_reach_the_hybrid_test_and_bad_ones_are_named(tmp_path):
@@ -494,3 +496,55 @@ def test_compensation_keys_reach_the_hybrid_test_and_bad_ones_are_named(tmp_path
         with pytest.raises(ParameterError) as err:
             config_from_dict(bad)
         assert err.value.name.startswith(key)
+
+
+def _opensees_config(builder: str) -> dict:
+    return {
+        "test": {"dt_s": 1 / 2048, "duration_s": 0.1},
+        "structure": {"kind": "opensees", "builder": builder, "interface_node": 3, "dof": 1},
+        "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+        "table": {"kind": "ideal"},
+        "motion": {"synthetic": True},
+    }
+
+
+def test_a_builder_outside_the_configs_folder_is_refused_unless_allowed(tmp_path):
+    # The builder is Python that runs when the configuration loads: by default only a file in the
+    # configuration's folder (or below it) may run; the refusal comes before anything is imported
+    folder, elsewhere = tmp_path / "config", tmp_path / "elsewhere"
+    (folder / "models").mkdir(parents=True)
+    elsewhere.mkdir()
+    for place in (folder / "models", elsewhere):
+        (place / "frame.py").write_text("def build(ops):\n    raise AssertionError('must not run')\n")
+    outside = str(elsewhere / "frame.py") + ":build"
+    with pytest.raises(
+        ParameterError, match=r"structure\.builder: expected a Python file in the configuration's"
+    ):
+        config_from_dict(_opensees_config(outside), folder, check_build=False)
+    with pytest.raises(ParameterError, match="--allow-builder-path"):
+        config_from_dict(_opensees_config("../elsewhere/frame.py:build"), folder, check_build=False)
+    inside = config_from_dict(_opensees_config("models/frame.py:build"), folder, check_build=False)
+    assert inside["structure"]["builder"] == f"{folder / 'models' / 'frame.py'}:build"
+    allowed = config_from_dict(_opensees_config(outside), folder, check_build=False, allow_builder_path=True)
+    assert allowed["structure"]["builder"] == outside
+
+
+def test_the_cli_refuses_a_builder_outside_the_configs_folder(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from stst.cli import app
+
+    (tmp_path / "config").mkdir()
+    (tmp_path / "frame.py").write_text("def build(ops):\n    raise AssertionError('must not run')\n")
+    path = tmp_path / "config" / "t.toml"
+    config = _opensees_config("../frame.py:build")
+    lines = []
+    for section, values in config.items():
+        lines.append(f"[{section}]")
+        lines += [f"{key} = {json.dumps(value)}" for key, value in values.items()]
+    path.write_text("\n".join(lines) + "\n")
+    out = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
+    assert out.exit_code == 2 and out.output.startswith("error: structure.builder: expected a Python file")
+    assert "--allow-builder-path" in out.output and not (tmp_path / "out").exists()

@@ -7,7 +7,7 @@ correlation 97.39 % and 92.03 %); the issue's criteria (≥ 90 %, ≥ 99 %, ≥ 
 
 import pytest
 
-from stst.envelope import LIMIT_NAMES, PAPER_TABLE_LIMITS
+from stst.envelope import COMMAND_CHECKS, LIMIT_NAMES, PAPER_TABLE_LIMITS
 from stst.experiments.earthquake import paper_motions, table3, table4
 
 pytestmark = pytest.mark.filterwarnings("ignore::stst.specimens.ModelValidityWarning")
@@ -57,7 +57,10 @@ def test_table3_sine_calibrated_pid_stst_is_stopped_by_the_interlock_with_linear
     rows, _ = table3_run
     for row in (r for r in rows if (r["tld_model"], r["controller"]) == ("linear", "pid")):
         assert row["status"] == "aborted" and row["correlation_pct"] is None
-        assert row["abort"]["limit"] in LIMIT_NAMES and 0.0 < row["abort"]["time_s"] < DURATION_S
+        # a measured limit, or a step's commands refused before they were given (the growing loop's led
+        # command reaches the velocity limit first when the delay compensation leads it)
+        assert row["abort"]["limit"] in (*LIMIT_NAMES, *COMMAND_CHECKS)
+        assert 0.0 < row["abort"]["time_s"] < DURATION_S
 
 
 def test_table3_sine_calibrated_pid_runs_with_breaking_tanks_and_tracks_acceleration_as_the_paper(rows3):

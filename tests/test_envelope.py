@@ -81,6 +81,33 @@ def test_check_names_the_first_limit_left_and_nan_trips():
     assert TableLimits().check(1e9, 1e9, 1e9, 1e9) is None
 
 
+def test_a_steps_commands_are_refused_when_out_of_range_or_discontinuous():
+    # Reference: the definitions of TableLimits.check_commands, with values on either side of each
+    # bound by a factor (never at it): v_max/fs = 0.6/2048 m per sample, a_max·Δt = 15/256 m/s per sample
+    limits, fs, dt = PAPER_TABLE_LIMITS, FS, 1 / 256
+    rest = (0.0, 0.0, 0.0)
+
+    def check(targets, commands=None):
+        return limits.check_commands(rest, targets, targets if commands is None else commands, fs, dt)
+
+    step = 0.6 / fs
+    assert check([(0.5 * step, 0.0, 0.0), (1.0 * step, 0.0, 0.0)]) is None
+    jump = check([(0.5 * step, 0.0, 0.0), (2.5 * step, 0.0, 0.0)])
+    assert jump == Trip("target_discontinuous", 2 * step * fs, 0.6, "m/s", None, "displacement")
+    assert check([(0.0, 0.5 * 15 * dt, 0.0)]) is None
+    kick = check([(0.0, 2 * 15 * dt, 0.0)])
+    assert kick.limit == "target_discontinuous" and kick.quantity == "velocity"
+    assert kick.value == pytest.approx(30.0, rel=1e-12) and kick.unit == "m/s^2"
+    # the range is the commands' (what the controller is given), the continuity the targets'
+    led = check([(0.0, 0.0, 0.0)], [(0.3, 0.0, 0.0)])
+    assert led.limit == "target_out_of_range" and led.value == 0.3 and led.limit_value == 0.25
+    assert check([(0.0, 0.0, 0.0)], [(0.0, 0.0, 16.0)]).quantity == "acceleration"
+    # NaN is refused, even against a limit that is not watched
+    assert TableLimits(velocity_m_s=0.6).check_commands(rest, [rest], [(math.nan, 0, 0)], fs, dt).limit == (
+        "target_out_of_range"
+    )
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
@@ -109,16 +136,35 @@ def test_an_aborted_stst_ramps_the_table_to_rest_without_a_jump(kind):
     summary, fast, slow = result.summary, result["fast"], result["slow"]
     assert summary["status"] == "aborted"
     trip = summary["abort"]
-    assert trip["limit"] == "stroke" and abs(trip["value"]) > 0.005 and 0.0 < trip["time_s"] < 0.5
+    # the step whose commands would leave the 5 mm stroke is refused before any of them is given
+    # (TableLimits.check_commands), at the start of its integration step
+    assert trip["limit"] == "target_out_of_range" and trip["quantity"] == "displacement"
+    assert abs(trip["value"]) > 0.005 and 0.0 < trip["time_s"] < 0.5
+    assert trip["time_s"] * 256 == round(trip["time_s"] * 256)
     k = round(trip["time_s"] * FS)
-    assert abs(fast["table_d"][k]) > 0.005 >= np.max(np.abs(fast["table_d"][:k]))
+    assert np.max(np.abs(fast["command_d"][:k])) <= 0.005  # the steps never commanded beyond the stroke
     # no jump: between any two samples the command moves at most one sample's travel at v_max
     assert np.max(np.abs(np.diff(fast["command_d"]))) <= SMALL.velocity_m_s / FS
-    # the test stops: the NS ends at the trip, the table ends at rest after the settling hold
-    assert slow.time[-1] < trip["time_s"] <= slow.time[-1] + 1 / 256
+    # the test stops: the NS ends with the step whose targets were refused (t_i = the trip's time),
+    # the table ends at rest after the settling hold
+    assert slow.time[-1] == trip["time_s"]
     assert fast.time[-1] > trip["time_s"] + SMALL.settle_s
     assert abs(fast["table_true_v"][-1]) < 1e-3 and abs(fast["command_v"][-1]) == 0.0
     assert summary["peak_table_displacement_m"] == pytest.approx(np.max(np.abs(fast["table_true_d"])))
+
+
+def test_a_measured_trip_stops_the_stst_at_its_sample_and_ramps_from_the_last_command():
+    # commands well inside a wide envelope, but a 0.2 V valve limit that the servo's drive passes:
+    # the interlock trips on the measured sample (not on a step's commands) and ramps without a jump
+    limits = TableLimits(stroke_m=0.25, velocity_m_s=0.6, acceleration_m_s2=15.0, valve_v=0.2)
+    result = _aborted_stst(paper_table(limits=limits), make_controller(TABLE1_GAINS, FS))
+    trip = result.summary["abort"]
+    assert trip["limit"] == "valve" and abs(trip["value"]) > 0.2 and trip["quantity"] is None
+    fast = result["fast"]
+    k = round(trip["time_s"] * FS)
+    assert abs(fast["valve_command"][k - 1]) > 0.2 >= np.max(np.abs(fast["valve_command"][: k - 1]))
+    assert np.max(np.abs(np.diff(fast["command_d"]))) <= limits.velocity_m_s / FS
+    assert abs(fast["command_v"][-1]) == 0.0
 
 
 def test_without_limits_the_same_test_runs_to_the_end():

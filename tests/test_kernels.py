@@ -182,6 +182,28 @@ def test_an_aborted_run_and_its_ramp(kind):
     assert_same(python, compiled)
 
 
+@pytest.mark.parametrize(
+    "profile, lead_s, limits, check, quantity",
+    [
+        # the held profile jumps by v·Δt at each step: beyond v_max/fs once |v| > v_max/n = 0.05 m/s
+        ("hold", 0.0, TableLimits(stroke_m=0.25, velocity_m_s=0.4), "target_discontinuous", "displacement"),
+        # a led command beyond a 4 mm stroke, refused before it is given
+        ("quadratic", 0.01, TableLimits(stroke_m=0.004), "target_out_of_range", "displacement"),
+    ],
+)
+def test_a_step_refused_before_it_is_commanded(profile, lead_s, limits, check, quantity):
+    # Reference: the Python loop's TableLimits.check_commands; the compiled loop refuses the same
+    # step with the same value and ramps from the same last command (to round-off, as every signal)
+    python, compiled = both(
+        paper_frame(), paper_specimen(), paper_table(limits=limits), tvc(), dt=1 / 256, profile=profile,
+        lead_s=lead_s,
+    )  # fmt: skip
+    trip = python.summary["abort"]
+    assert trip["limit"] == check and trip["quantity"] == quantity
+    assert trip["time_s"] * 256 == round(trip["time_s"] * 256)  # at the start of a step
+    assert_same(python, compiled)
+
+
 def test_progress_is_reported_per_second_and_ends_at_the_total():
     seen = []
     HybridTest(paper_frame(), RigidMass(5.0), IdealTable(FS), dt=1 / 256, engine="compiled").run(

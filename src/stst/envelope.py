@@ -13,6 +13,9 @@ real-time controller use the very same check and ramp:
 
 * :class:`TableLimits` — the envelope (each limit optional) and the ramp;
 * :meth:`TableLimits.check` — the first limit a sample violates, as a :class:`Trip`;
+* :meth:`TableLimits.check_commands` — an integration step's commands, refused
+  before any of them is given when one leaves the envelope or jumps from the
+  last command given (:data:`COMMAND_CHECKS`);
 * :func:`ramp_to_rest` — the command (d, v, a) from the last command to rest;
 * :func:`run_status` — how a run ended, as every loop records it.
 
@@ -27,6 +30,25 @@ The ramp, from the last command (d_c, v_c) at the trip:
 
 So between two samples the commanded displacement never moves by more than
 one sample's travel at the velocity limit.
+
+The command path, before any sample of an integration step is given
+(:meth:`TableLimits.check_commands`): the step's n commands (d_k, v_k, a_k),
+what the controller would be given, and its n targets, the path it asks for,
+from the last target of the step before (the table's state at the start):
+
+* *out of range* (``'target_out_of_range'``): a command's |d_k|, |v_k| or |a_k|
+  beyond the stroke, velocity or acceleration limit;
+* *discontinuous* (``'target_discontinuous'``): the target displacement moves
+  faster than the velocity limit between two samples, |d_k − d_(k−1)|·fs > v_max,
+  or the target velocity changes faster than the acceleration limit allows
+  within one integration step, |v_k − v_(k−1)| > a_max·Δt (a step's explicit
+  acceleration is its average over Δt: the displacement-only ``'linear'``
+  profile changes its velocity at the knots by a·Δt, which is legitimate; an
+  instantaneous change of more than a_max·Δt is not).
+
+Such a step is never commanded: the interlock trips and the ramp to rest starts
+from the last command given, which passed the same check. A TARGET that puts
+the table 0.2 m away at once is refused on its first sample (0.2 m·fs ≫ v_max).
 
 Examples
 --------
@@ -58,6 +80,7 @@ __all__ = [
     "padded_rows",
     "LIMIT_NAMES",
     "LIMIT_UNITS",
+    "COMMAND_CHECKS",
     "PAPER_TABLE_LIMITS",
 ]
 
@@ -67,6 +90,11 @@ LIMIT_NAMES = ("stroke", "velocity", "acceleration", "valve")
 LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "acceleration": "m/s^2", "valve": "V"}
 """The unit of each watched quantity (and of its limit)."""
 
+COMMAND_CHECKS = ("target_out_of_range", "target_discontinuous")
+"""The trips of a step's commands refused before any is given (:meth:`TableLimits.check_commands`)."""
+
+_COMMANDED = ("displacement", "velocity", "acceleration")
+
 
 @dataclass(frozen=True)
 class Trip:
@@ -75,21 +103,29 @@ class Trip:
     Attributes
     ----------
     limit : str
-        Which limit: one of :data:`LIMIT_NAMES`.
+        Which limit: one of :data:`LIMIT_NAMES` (a measured sample), or of
+        :data:`COMMAND_CHECKS` (a step's commands, refused before they were given).
     value : float
         The offending value (measured displacement [m], velocity [m/s],
-        acceleration [m/s²] or valve drive [V]).
+        acceleration [m/s²] or valve drive [V]; for a command check, the
+        command's value, or for a discontinuity the rate at which it jumped:
+        m/s for the displacement, m/s² for the velocity).
     limit_value : float
         The limit it exceeded, same unit.
     unit : str
         The unit of both.
     time_s : float or None
         When it happened [s] (set by the loop that watched it).
+    quantity : str or None
+        For a command check, the command that failed it: ``'displacement'``,
+        ``'velocity'`` or ``'acceleration'``.
 
     Examples
     --------
     >>> Trip("valve", -12.5, 10.0, "V", 3.5).describe()
     'aborted at t = 3.500 s: valve limit (|-12.5| V > 10 V)'
+    >>> Trip("target_discontinuous", 409.6, 0.6, "m/s", 0.0, "displacement").describe()
+    'aborted at t = 0.000 s: target discontinuous: the command displacement moves at |409.6| m/s > 0.6 m/s between two samples, never commanded'
     """
 
     limit: str
@@ -97,6 +133,7 @@ class Trip:
     limit_value: float
     unit: str
     time_s: float | None = None
+    quantity: str | None = None
 
     def at(self, time_s: float) -> Trip:
         """The same trip, stamped with its time [s].
@@ -106,7 +143,7 @@ class Trip:
         >>> Trip("stroke", 0.3, 0.25, "m").at(1.25).time_s
         1.25
         """
-        return Trip(self.limit, self.value, self.limit_value, self.unit, float(time_s))
+        return Trip(self.limit, self.value, self.limit_value, self.unit, float(time_s), self.quantity)
 
     def describe(self, values: bool = True) -> str:
         """One line for consoles, reports and figure titles.
@@ -124,9 +161,25 @@ class Trip:
         'aborted at t = 12.000 s: stroke limit'
         """
         when = "" if self.time_s is None else f" at t = {self.time_s:.3f} s"
+        bound = f"|{self.value:.4g}| {self.unit} > {self.limit_value:.4g} {self.unit}"
+        if self.limit == "target_out_of_range":
+            text = f"aborted{when}: target out of range"
+            if values:
+                text += f": command {self.quantity} {bound}, never commanded"
+            return text
+        if self.limit == "target_discontinuous":
+            text = f"aborted{when}: target discontinuous"
+            if values:
+                how = (
+                    "between two samples"
+                    if self.quantity == "displacement"
+                    else "within one integration step"
+                )
+                text += f": the command {self.quantity} moves at {bound} {how}, never commanded"
+            return text
         text = f"aborted{when}: {self.limit} limit"
         if values:
-            text += f" (|{self.value:.4g}| {self.unit} > {self.limit_value:.4g} {self.unit})"
+            text += f" ({bound})"
         return text
 
     def to_dict(self) -> dict:
@@ -249,6 +302,69 @@ class TableLimits:
         for index, name, bound, unit in self._bounds:
             if not abs(values[index]) <= bound:  # NaN trips too
                 return Trip(name, float(values[index]), bound, unit)
+        return None
+
+    def check_commands(self, previous, targets, commands, fs: float, dt: float) -> Trip | None:
+        """The first of an integration step's samples the table must not be given, or None.
+
+        See the module docstring. Each command (d, v, a), what the controller
+        would be given, is checked against the stroke, velocity and
+        acceleration limits; each target, the path the step asks the table to
+        follow, against the target before it (``previous`` for the first) for
+        a jump in displacement faster than the velocity limit, or in velocity
+        faster than the acceleration limit over one integration step. (The
+        commands differ from the targets by a lead, whose extrapolation turns
+        the explicit acceleration's steps at the knots into velocity steps of
+        Δa·lead: a property of the compensation, not of the TARGET.) A NaN
+        fails every check, against an unwatched limit too.
+
+        Parameters
+        ----------
+        previous : sequence of 3 floats
+            The step's first target's predecessor: the last target of the
+            step before (d, v, a) [m, m/s, m/s²], or the table's state at the start.
+        targets, commands : sequences of sequences of 3 floats
+            The step's targets and commands, in the order of their samples.
+        fs : float
+            Controller rate [Hz].
+        dt : float
+            Integration step Δt [s].
+
+        Returns
+        -------
+        Trip or None
+            ``'target_out_of_range'`` or ``'target_discontinuous'``
+            (:data:`COMMAND_CHECKS`), without its time.
+
+        Examples
+        --------
+        >>> limits = TableLimits(stroke_m=0.25, velocity_m_s=0.6, acceleration_m_s2=15.0)
+        >>> jump = [(0.2, 0.0, 0.0)]
+        >>> limits.check_commands((0.0, 0.0, 0.0), jump, jump, 2048.0, 1 / 256).describe()
+        'aborted: target discontinuous: the command displacement moves at |409.6| m/s > 0.6 m/s between two samples, never commanded'
+        >>> smooth = [(1e-5, 0.02, 0.1), (2e-5, 0.02, 0.1)]
+        >>> limits.check_commands((0.0, 0.0, 0.0), smooth, smooth, 2048.0, 1 / 256) is None
+        True
+        >>> limits.check_commands((0.0, 0.0, 0.0), smooth, [(0.3, 0.0, 0.0)] * 2, 2048.0, 1 / 256).limit
+        'target_out_of_range'
+        """
+        bounds = tuple(
+            math.inf if b is None else b for b in (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2)
+        )
+        vmax, amax = bounds[1], bounds[2]
+        d_prev, v_prev = float(previous[0]), float(previous[1])
+        for target, command in zip(targets, commands, strict=True):
+            for q, bound in enumerate(bounds):
+                value = float(command[q])
+                if not abs(value) <= bound:  # NaN too, against an unwatched (infinite) bound as well
+                    unit = LIMIT_UNITS[LIMIT_NAMES[q]]
+                    return Trip("target_out_of_range", value, bound, unit, None, _COMMANDED[q])
+            d, v = float(target[0]), float(target[1])
+            if not abs(d - d_prev) * fs <= vmax:
+                return Trip("target_discontinuous", (d - d_prev) * fs, vmax, "m/s", None, "displacement")
+            if not abs(v - v_prev) <= amax * dt:
+                return Trip("target_discontinuous", (v - v_prev) / dt, amax, "m/s^2", None, "velocity")
+            d_prev, v_prev = d, v
         return None
 
     def to_dict(self) -> dict:

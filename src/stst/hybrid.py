@@ -393,6 +393,7 @@ class HybridTest:
         )
         stop: Sample | None = None
         last = total - 1  # the last recorded fast sample
+        previous = tuple(target[0]) if table.immediate else (0.0, 0.0, 0.0)  # the last target
         for i in range(steps + 1):
             fed_back[i] = force[i * n, 0]
             targets = cdm.step(ag_slow[i], fed_back[i])
@@ -400,7 +401,13 @@ class HybridTest:
             if i == steps:  # the last knot: d_N, v_N, a_N recorded, nothing left to load
                 break
             wanted, given = stream.step(i, targets)
-            for k in range(n):
+            refused = table.check_commands(previous, wanted, given, dt)
+            if refused is not None:  # never commanded: the ramp starts from the last command given
+                last, j = i * n, i * n + shift - 1
+                stop = Sample(measured[last], 0.0, 0.0, 0.0, 0.0, refused)
+            else:
+                previous = wanted[-1]
+            for k in range(0 if refused is not None else n):
                 j = i * n + k + shift  # sample the command is for
                 target[j] = wanted[k]
                 command[j] = cmd = stream.compensate(stream.delay(given[k]), measured[i * n + k, 0])
@@ -420,7 +427,7 @@ class HybridTest:
         status = "ok" if stop is None else "diverged" if stop.trip is None else "aborted"
         trip = None if stop is None or stop.trip is None else stop.trip.at(last / fs)
         if trip is not None:  # the interlock ramps the command from its last value to rest
-            ramp = table.ramp(command[j])
+            ramp = table.ramp(command[j] if j >= 0 else (0.0, 0.0, 0.0))  # j < 0: nothing given yet
             size = last + ramp[0].size + 1
             target, command, measured, true, valve, force = (
                 padded_rows(x, size) for x in (target, command, measured, true, valve, force)

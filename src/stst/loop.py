@@ -12,6 +12,10 @@ Every test drives a table the same way, one controller sample at a time:
    envelope (:class:`~stst.envelope.TableLimits`); a non-finite measurement or
    force is a divergence.
 
+Before step 6 of an integration step, its commands are checked as a whole
+(:meth:`TableLoop.check_commands`): a step whose commands leave the envelope
+or whose targets jump from the step before is refused before any is given.
+
 On a trip the command is ramped from its last value to rest
 (:func:`~stst.envelope.ramp_to_rest`) while the specimen keeps responding.
 
@@ -165,6 +169,24 @@ class TableLoop:
         if not math.isfinite(measurement.true_displacement + sample.force):
             return sample._replace(diverged=True)
         return sample
+
+    def check_commands(self, previous, targets, commands, dt: float):
+        """An integration step's commands refused before any is given: a :class:`~stst.envelope.Trip`, or None.
+
+        :meth:`TableLimits.check_commands <stst.envelope.TableLimits.check_commands>` of the
+        envelope (a command out of range, or a target that jumps from ``previous``, the last
+        target of the step before); None without a watched envelope (as the interlock of :meth:`step`).
+
+        Examples
+        --------
+        >>> from stst.ideal_table import IdealTable
+        >>> loop = TableLoop(IdealTable(2048.0), None, TableLimits(velocity_m_s=0.6))
+        >>> loop.check_commands((0.0, 0.0, 0.0), [(0.2, 0.0, 0.0)], [(0.2, 0.0, 0.0)], 1 / 256).limit
+        'target_discontinuous'
+        """
+        if not self._watched:
+            return None
+        return self.limits.check_commands(previous, targets, commands, self.fs, dt)
 
     def ramp(self, command) -> tuple:
         """The interlock's ramp to rest from the last ``command`` (d, v, …): (d, v, a) arrays.

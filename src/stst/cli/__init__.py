@@ -24,6 +24,7 @@ from stst.cli import serve  # noqa: F401  (registers `stst serve`)
 from stst.cli import benchmark  # noqa: F401  (registers `stst benchmark`)
 from stst.cli import sweep  # noqa: F401  (registers `stst sweep`)
 from stst.cli import monitor  # noqa: F401  (registers `stst monitor`)
+from stst.cli import key  # noqa: F401  (registers `stst key`)
 
 __all__ = ["app", "main"]
 

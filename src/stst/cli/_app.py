@@ -31,13 +31,23 @@ import warnings
 from collections.abc import Callable, Iterator
 from functools import wraps
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import typer
 from rich.console import Console
 
 from stst.errors import Described, ParameterError
+
+AllowBuilderPath = Annotated[
+    bool,
+    typer.Option(
+        "--allow-builder-path",
+        help="Run a [structure] builder (Python that runs when the config loads) from outside the "
+        "config's folder; without it only a builder beside the config, or below it, runs.",
+    ),
+]
+"""The ``--allow-builder-path`` option of every command that loads a test configuration."""
 
 PLAIN_WIDTH = 160
 """Width of console output that does not go to a terminal (so tables do not wrap mid-word)."""

@@ -15,7 +15,15 @@ from typing import Annotated
 
 import typer
 
-from stst.cli._app import app, check_output_folder, collect_warnings, print_json, print_warnings, user_errors
+from stst.cli._app import (
+    AllowBuilderPath,
+    app,
+    check_output_folder,
+    collect_warnings,
+    print_json,
+    print_warnings,
+    user_errors,
+)
 
 export_app = typer.Typer(
     help="Export the numerical substructure for a real-time controller.",
@@ -39,6 +47,7 @@ def export_c(
         ),
     ] = False,
     json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    allow_builder_path: AllowBuilderPath = False,
 ) -> None:
     """Write DIR/stst_ns.h and DIR/stst_ns.c: CONFIG's numerical substructure, explicit CDM and profile in C99.
 
@@ -61,7 +70,7 @@ def export_c(
     check_output_folder("out", out)
     compiler = require_compiler() if check else None
     with collect_warnings() as caught:
-        test = build(load_config(config))
+        test = build(load_config(config, allow_builder_path=allow_builder_path))
     print_warnings(caught)
     code = config_c_source(test)
     written = code.write(out)

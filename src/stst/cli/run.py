@@ -11,6 +11,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from rich.table import Table
 
 from stst.cli._app import (
+    AllowBuilderPath,
     app,
     check_output_folder,
     collect_warnings,
@@ -184,6 +185,7 @@ def run_command(
             help="--realtime --monitor: an abort button on the page (its address, with the key, on stderr).",
         ),
     ] = False,
+    allow_builder_path: AllowBuilderPath = False,
 ) -> None:
     """Run the test CONFIG describes and write DIR/<config stem>.h5 (and CSV / MAT if asked).
 
@@ -238,6 +240,7 @@ def run_command(
             log,
             monitor_port=port,
             allow_abort=allow_abort,
+            allow_builder_path=allow_builder_path,
         )
         return
     if allow_abort:
@@ -250,7 +253,7 @@ def run_command(
         if value is not None:
             raise ParameterError(name, "--realtime with it", Described(str(value)))
     with collect_warnings() as caught:
-        test = build(load_config(config))
+        test = build(load_config(config, allow_builder_path=allow_builder_path))
         if monitor:
             from stst.cli.monitor import monitored_run
 

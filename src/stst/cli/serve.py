@@ -19,6 +19,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from stst.cli._app import (
+    AllowBuilderPath,
     app,
     check_output_file,
     collect_warnings,
@@ -111,6 +112,7 @@ def serve_command(
             help="--monitor: give the page an abort button (authenticated) that trips the server (OPERATOR).",
         ),
     ] = False,
+    allow_builder_path: AllowBuilderPath = False,
 ) -> None:
     """Run CONFIG's virtual shaking table controller for one real-time session with `stst run --realtime`.
 
@@ -144,7 +146,7 @@ def serve_command(
     key = load_key(key_file)
     _check_new_file("log", log)
     with collect_warnings() as caught:
-        test = build(load_config(config))
+        test = build(load_config(config, allow_builder_path=allow_builder_path))
         page = None
         if monitor:
             page = start_page(
@@ -256,6 +258,7 @@ def run_realtime(
     log: Path | None,
     monitor_port: int | None = None,
     allow_abort: bool = False,
+    allow_builder_path: bool = False,
 ) -> None:
     """The body of ``stst run --realtime`` (the options are ``stst run``'s); ``monitor_port``: with ``--monitor``.
 
@@ -277,7 +280,7 @@ def run_realtime(
     key = load_key(key_file)
     _check_new_file("log", log)
     with collect_warnings() as caught:
-        test = build(load_config(config))
+        test = build(load_config(config, allow_builder_path=allow_builder_path))
         page = tap = result = None
         if monitor_port is not None:
             from stst.monitor.client_tap import ClientTap

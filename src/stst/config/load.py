@@ -13,7 +13,11 @@ from stst.errors import Described, ParameterError
 
 
 def config_from_dict(
-    data: Mapping[str, Any], base: str | Path | None = None, *, check_build: bool = True
+    data: Mapping[str, Any],
+    base: str | Path | None = None,
+    *,
+    check_build: bool = True,
+    allow_builder_path: bool = False,
 ) -> TestConfig:
     """Validate a configuration given as a dict (the parsed TOML) and check that it builds.
 
@@ -27,6 +31,11 @@ def config_from_dict(
     check_build : bool, optional
         Build the test once to check it (the default); False for a caller that
         builds it next anyway (a sweep), which then sees the same errors.
+    allow_builder_path : bool, optional
+        Allow a ``structure.builder`` outside ``base`` (and its subfolders).
+        The builder is Python that runs when the test is built, with the
+        rights of the user: a configuration with one is code to be trusted as
+        such, and by default it may run only a file that lies beside it.
 
     Returns
     -------
@@ -46,19 +55,22 @@ def config_from_dict(
     stst.errors.ParameterError: test.dt_s: expected a number > 0 [s], got '0.01'
     """
     base = Path.cwd() if base is None else Path(base)
-    config = TestConfig(_validate(data, base))
+    config = TestConfig(_validate(data, base, allow_builder_path))
     if check_build:
         build(config)
     return config
 
 
-def load_config(path: str | Path) -> TestConfig:
-    """Read, validate and check a TOML test description; nothing runs.
+def load_config(path: str | Path, *, allow_builder_path: bool = False) -> TestConfig:
+    """Read, validate and check a TOML test description; nothing runs but a ``structure.builder``.
 
     Parameters
     ----------
     path : str or pathlib.Path
         The TOML file. A relative ``motion.file`` resolves against its folder.
+    allow_builder_path : bool, optional
+        Allow a ``structure.builder`` outside the file's folder (see
+        :func:`config_from_dict`; ``--allow-builder-path`` on the command line).
 
     Returns
     -------
@@ -99,5 +111,5 @@ def load_config(path: str | Path) -> TestConfig:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ParameterError(str(path), "a valid TOML file", Described(str(err))) from None
-    config = config_from_dict(data, base=path.resolve().parent)
+    config = config_from_dict(data, base=path.resolve().parent, allow_builder_path=allow_builder_path)
     return TestConfig(config.data, source=str(path.resolve()))

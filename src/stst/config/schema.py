@@ -283,8 +283,12 @@ def _test_section(data: Any) -> dict:
     return s.out
 
 
-def _opensees_section(s: _Section, base: Path | None) -> dict:
-    """``[structure]`` with ``kind = "opensees"``: the builder's file and function, the interface, the recorded nodes."""
+def _opensees_section(s: _Section, base: Path | None, allow_builder_path: bool = False) -> dict:
+    """``[structure]`` with ``kind = "opensees"``: the builder's file and function, the interface, the recorded nodes.
+
+    The builder is Python that runs when the configuration loads: it must lie in the
+    configuration's folder (or below it) unless ``allow_builder_path``.
+    """
     s.choice("kind", STRUCTURE_KINDS)
     s.allow(OPENSEES_KEYS, " with kind = 'opensees'")
     what = "'FILE.py:FUNCTION', a Python file (relative to the TOML file's folder) and its builder function"
@@ -295,6 +299,15 @@ def _opensees_section(s: _Section, base: Path | None) -> dict:
     path, note = _resolve(file, base)
     if not path.is_file():
         raise ParameterError("structure.builder", f"{what} (no file {path}{note})", text)
+    folder = Path.cwd() if base is None else base
+    if not allow_builder_path and not path.resolve().is_relative_to(folder.resolve()):
+        raise ParameterError(
+            "structure.builder",
+            f"a Python file in the configuration's folder {folder} or below it (the builder is code that "
+            "runs when the configuration loads; --allow-builder-path, or allow_builder_path=True, runs "
+            "one from elsewhere)",
+            Described(f"{text!r}, which is {path.resolve()}"),
+        )
     s.out["builder"] = f"{path}:{function}"
     if s.has("interface_node"):
         s.integer("interface_node")
@@ -315,11 +328,11 @@ def _opensees_section(s: _Section, base: Path | None) -> dict:
     return s.out
 
 
-def _structure_section(data: Any, base: Path | None = None) -> dict:
+def _structure_section(data: Any, base: Path | None = None, allow_builder_path: bool = False) -> dict:
     s = _Section(data, "structure")
     frame_keys = ("masses_kg", "stiffnesses_n_m", "damping", "damping_ratio", "interface_dof")
     if s.has("kind"):
-        return _opensees_section(s, base)
+        return _opensees_section(s, base, allow_builder_path)
     if s.has("preset"):
         s.allow(("preset",), " with a preset")
         s.choice("preset", STRUCTURE_PRESETS)
@@ -550,7 +563,7 @@ def _motion_section(data: Any, base: Path | None) -> dict:
     return s.out
 
 
-def _validate(data: Any, base: Path | None) -> dict:
+def _validate(data: Any, base: Path | None, allow_builder_path: bool = False) -> dict:
     top = _Section(data, "")
     top.allow(SECTIONS, " (a section)")
 
@@ -561,7 +574,7 @@ def _validate(data: Any, base: Path | None) -> dict:
 
     test = _test_section(section("test"))
     kind = test["kind"]
-    out = {"test": test, "structure": _structure_section(section("structure"), base)}
+    out = {"test": test, "structure": _structure_section(section("structure"), base, allow_builder_path)}
     if kind == "stt" and "kind" in out["structure"]:
         raise ParameterError(
             "structure.kind",

@@ -65,7 +65,11 @@ S_SPEC_FIRST, S_SPEC_A_PREV = 13, 14
 S_WARN, S_WARN_VALUE = 15, 16
 S_ERROR, S_ERROR_VALUE = 17, 18  # a specimen's refusal: 1 a dry cell, 2 the Courant number above 1,
 # 3 the multimodal tank diverged (the value: the table acceleration)
-STATE_SIZE = 19
+S_GIVEN_D, S_GIVEN_V = 19, 20  # the last target of the step before (stst.loop.TableLoop.check_commands)
+STATE_SIZE = 21
+
+# trip indices beyond the four limits (stst.envelope.LIMIT_NAMES): the command checks (COMMAND_CHECKS)
+T_OUT_OF_RANGE, T_DISCONTINUOUS = 4, 5
 STATUS_ERROR = 3
 
 # the shallow-water tank's constants in the specimen parameters (sp), after the 12 of a linear unit
@@ -433,6 +437,51 @@ def _check(bounds, st, u):
     return -1
 
 
+@inline
+def _refused(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, dt2, n, fs, ideal, lead, i,
+             g_v, g_d, c_a, c_v, c_d, bounds, st, rd, ld, result):  # fmt: skip
+    """stst.envelope.TableLimits.check_commands on step i's commands before any is given.
+
+    Returns True when one is refused, with ``result`` = (·, the last sample recorded, the trip index
+    T_OUT_OF_RANGE or T_DISCONTINUOUS, its value, ·, the last command index, the quantity: 0 d,
+    1 v, 2 a); otherwise moves the last target (S_GIVEN_D, S_GIVEN_V) to the step's last.
+    ``rd`` and ``ld`` are work arrays of 3.
+    """
+    d_prev, v_prev = st[S_GIVEN_D], st[S_GIVEN_V]
+    shift = 1 if ideal else 0
+    for k in range(n):
+        tau = (k + 1) / fs if ideal else k / fs
+        j = i * n + k + shift
+        _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, dt2, tau, rd)
+        if lead != 0.0:
+            _profile(profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, dt2, tau + lead, ld)
+        else:
+            ld[0], ld[1], ld[2] = rd[0], rd[1], rd[2]
+        w0, w1 = rd[0] + g_d[j], rd[1] + g_v[j]
+        c0, c1, c2 = ld[0] + c_d[j], ld[1] + c_v[j], ld[2] + c_a[j]
+        index, q, value = -1, 0, 0.0
+        if not abs(c0) <= bounds[0]:
+            index, q, value = T_OUT_OF_RANGE, 0, c0
+        elif not abs(c1) <= bounds[1]:
+            index, q, value = T_OUT_OF_RANGE, 1, c1
+        elif not abs(c2) <= bounds[2]:
+            index, q, value = T_OUT_OF_RANGE, 2, c2
+        elif not abs(w0 - d_prev) * fs <= bounds[1]:
+            index, q, value = T_DISCONTINUOUS, 0, (w0 - d_prev) * fs
+        elif not abs(w1 - v_prev) <= bounds[2] * dt:
+            index, q, value = T_DISCONTINUOUS, 1, (w1 - v_prev) / dt
+        if index >= 0:
+            result[1] = i * n
+            result[2] = index
+            result[3] = value
+            result[5] = i * n + shift - 1
+            result[6] = q
+            return True
+        d_prev, v_prev = w0, w1
+    st[S_GIVEN_D], st[S_GIVEN_V] = d_prev, v_prev
+    return False
+
+
 @njit
 def run_steps(
     i0, i1, steps, n, dt, fs, ideal, differenced, profile, latency, lead,
@@ -447,7 +496,7 @@ def run_steps(
     """Integration steps i0 … i1−1 (i1 = steps + 1 records the last knot); see HybridTest.run.
 
     Writes ``result`` = (status, last recorded sample, trip limit index, trip
-    value, last step index, last command index) and returns the status. ``scratch``:
+    value, last step index, last command index, the command check's quantity) and returns the status. ``scratch``:
     work arrays of sizes 3, 3, 3, the table's state and 5 × the NS's DOFs (see ``run_compiled``).
     """
     # views without reference counting (stst.kernels.borrow)
@@ -473,6 +522,7 @@ def run_steps(
             target[0, 2] = g_a[0]
             for q in range(3):
                 command[0, q] = target[0, q]
+            st[S_GIVEN_D], st[S_GIVEN_V] = target[0, 0], target[0, 1]
             _ideal_follow(command[0, 0], command[0, 1], command[0, 2], differenced, fs, st)
         else:
             _table_at_rest(st, channels, draws)
@@ -509,6 +559,12 @@ def run_steps(
         result[4] = i
         if i == steps:
             break
+        if watched and _refused(
+            profile, t_d, t_v, t_a, t_next, a_prev, has_prev, dt, dt2, n, fs, ideal, lead, i,
+            g_v, g_d, c_a, c_v, c_d, bounds, st, rd, ld, result,
+        ):  # fmt: skip
+            result[0] = STATUS_TRIP
+            return STATUS_TRIP
         for k in range(n):
             tau = (k + 1) / fs if ideal else k / fs
             j = i * n + k + (1 if ideal else 0)

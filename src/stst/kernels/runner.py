@@ -31,7 +31,7 @@ import math
 import numpy as np
 import scipy.sparse
 
-from stst.envelope import LIMIT_NAMES, LIMIT_UNITS, Trip, padded_rows, ramp_to_rest
+from stst.envelope import COMMAND_CHECKS, LIMIT_NAMES, LIMIT_UNITS, Trip, padded_rows, ramp_to_rest
 from stst.kernels import NoKernel, require_numba
 from stst.kernels.plan import controller_plan, limits_plan, sensor_plan, specimen_plan, table_plan
 from stst.profiles import PROFILES
@@ -198,7 +198,7 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
     columns = scipy.sparse.csc_array(spec.phi) if spec.phi.size else scipy.sparse.csc_array((0, 0))
     phi_t = (columns.indptr.astype(np.int64), columns.indices.astype(np.int64), columns.data.astype(float))
     M, K = np.asarray(structure.M, dtype=float), np.asarray(structure.K, dtype=float)
-    result = np.zeros(6)
+    result = np.zeros(7)
     scratch = tuple(np.zeros(size) for size in (3, 3, 3, x.size, nd, nd, nd, nd, nd))
     chunk = max(1, round((1.0 if observer is None else OBSERVED_CHUNK_S) / dt))
     i0 = 0
@@ -236,10 +236,10 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         last = int(result[1])
         outcome = "diverged" if status == loop.STATUS_DIVERGED else "aborted"
     if status == loop.STATUS_TRIP:
-        name = LIMIT_NAMES[int(result[2])]
-        trip = Trip(name, float(result[3]), float(bounds[int(result[2])]), LIMIT_UNITS[name]).at(last / fs)
+        trip = _trip(result, bounds, dt).at(last / fs)
         j = int(result[5])
-        ramp = ramp_to_rest(command[j, 0], command[j, 1], limits, fs)
+        start = (command[j, 0], command[j, 1]) if j >= 0 else (0.0, 0.0)  # j < 0: nothing given yet
+        ramp = ramp_to_rest(*start, limits, fs)
         size = last + ramp[0].size + 1
         target, command, measured, true, valve, force = (
             padded_rows(a, size) for a in (target, command, measured, true, valve, force)
@@ -258,6 +258,22 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
     if st[loop.S_WARN] != 0.0 and spec.warns is not None:
         spec.warns.warn_validity(float(st[loop.S_WARN_VALUE]), stacklevel=4)
     return (target, command, measured, true, valve, force, response, fed_back), outcome, trip, last, i
+
+
+def _trip(result: np.ndarray, bounds: np.ndarray, dt: float) -> Trip:
+    """The :class:`~stst.envelope.Trip` of a compiled run's ``result`` (a limit, or a command check)."""
+    index, value = int(result[2]), float(result[3])
+    if index < len(LIMIT_NAMES):
+        name = LIMIT_NAMES[index]
+        return Trip(name, value, float(bounds[index]), LIMIT_UNITS[name])
+    q = int(result[6])
+    quantity = ("displacement", "velocity", "acceleration")[q]
+    check = COMMAND_CHECKS[index - len(LIMIT_NAMES)]
+    if check == "target_out_of_range":
+        return Trip(check, value, float(bounds[q]), LIMIT_UNITS[LIMIT_NAMES[q]], None, quantity)
+    if q == 0:  # the displacement jumped faster than the velocity limit
+        return Trip(check, value, float(bounds[1]), "m/s", None, quantity)
+    return Trip(check, value, float(bounds[2]), "m/s^2", None, quantity)
 
 
 def _hand_back(spec, sx: np.ndarray, st: np.ndarray, dt: float) -> None:

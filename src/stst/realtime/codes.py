@@ -152,9 +152,19 @@ class TripReason(_Code):
     FORCE = 5, "measured interface force beyond its limit (value: the force, N)"
     WATCHDOG = 6, "no valid TARGET in time (value: seconds since the last valid one, s)"
     ABORT = 7, "the client sent ABORT (value: its AbortReason code)"
-    TARGET_OUT_OF_RANGE = 8, "a TARGET beyond the envelope, never commanded (value: the target)"
+    TARGET_OUT_OF_RANGE = (
+        8,
+        "a TARGET whose command leaves the envelope, never commanded (value: the command)",
+    )
     STEP_ORDER = 9, "a TARGET's step index was not the one after the last (value: the index received)"
     OPERATOR = 10, "stopped at the controller: operator or emergency stop (value: 0)"
+    TARGET_DISCONTINUOUS = (
+        11,
+        (
+            "a TARGET whose path jumps from the last one faster than the velocity or acceleration limit, "
+            "never commanded (value: the rate, m/s or m/s^2)"
+        ),
+    )
 
 
 class AbortReason(_Code):

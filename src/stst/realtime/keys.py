@@ -184,6 +184,10 @@ def generate_key(path: str | Path) -> Path:
     path = Path(path)
     if path.exists():
         raise ParameterError("path", "a path where no file exists", Described(str(path)))
+    if not path.parent.is_dir():
+        raise ParameterError(
+            "path", "a file in an existing folder", Described(f"{path} (no folder {path.parent})")
+        )
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "w", encoding="ascii") as stream:

@@ -11,6 +11,7 @@ with :func:`time.perf_counter_ns` (a monotonic clock in integer nanoseconds).
 * :func:`connect_socket` — the client's socket, connected to the server, so
   that it receives only the server's datagrams;
 * :func:`receive` — one datagram, waiting at most a given time;
+* :func:`read_waiting` — a datagram already waiting, without waiting;
 * :func:`wait_until` — sleep, then spin, to a deadline: :func:`time.sleep` wakes
   late by some 0.1 ms on a stock kernel (more under load), so it sleeps only
   until ``spin_s`` before the deadline and spins the rest;
@@ -53,6 +54,7 @@ __all__ = [
     "bind_socket",
     "connect_socket",
     "receive",
+    "read_waiting",
     "wait_until",
     "timing_summary",
     "finite_or",
@@ -227,6 +229,19 @@ def receive(sock: socket.socket, timeout_s: float | None) -> tuple[bytes, tuple,
         select.select([sock], [], [])
     elif not select.select([sock], [], [], max(0.0, timeout_s))[0]:
         return None
+    return _read(sock) or None
+
+
+def read_waiting(sock: socket.socket) -> tuple[bytes, tuple, int] | None:
+    """A datagram already waiting on ``sock`` as (data, sender, read time), or None (none, or an ICMP error).
+
+    Examples
+    --------
+    >>> sock = bind_socket("--bind", "127.0.0.1:0")
+    >>> read_waiting(sock) is None
+    True
+    >>> sock.close()
+    """
     return _read(sock) or None
 
 

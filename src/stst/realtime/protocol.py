@@ -61,7 +61,7 @@ from dataclasses import dataclass
 from numbers import Integral, Real
 from typing import Any
 
-from stst.envelope import LIMIT_NAMES
+from stst.envelope import COMMAND_CHECKS, LIMIT_NAMES
 from stst.errors import Described, ParameterError
 from stst.integrators import StepTargets
 from stst.profiles import PROFILES
@@ -449,15 +449,16 @@ def profile_code(name: str) -> Profile:
 
 
 def trip_reason(limit: str) -> TripReason:
-    """The :class:`TripReason` of an envelope limit (:attr:`stst.envelope.Trip.limit`).
+    """The :class:`TripReason` of an envelope limit or command check (:attr:`stst.envelope.Trip.limit`).
 
     Examples
     --------
-    >>> trip_reason("valve")
-    <TripReason.VALVE: 4>
+    >>> trip_reason("valve"), trip_reason("target_discontinuous")
+    (<TripReason.VALVE: 4>, <TripReason.TARGET_DISCONTINUOUS: 11>)
     """
-    if limit not in LIMIT_NAMES:
-        raise ParameterError("limit", "one of " + ", ".join(repr(n) for n in LIMIT_NAMES), limit)
+    if limit not in (*LIMIT_NAMES, *COMMAND_CHECKS):
+        names = (*LIMIT_NAMES, *COMMAND_CHECKS)
+        raise ParameterError("limit", "one of " + ", ".join(repr(n) for n in names), limit)
     return TripReason[limit.upper()]
 
 

@@ -33,6 +33,11 @@ Interlocks, each a trip that ramps the table to rest (never a jump in the comman
   acceleration, valve), checked on every sample as the offline loop checks it;
 * ``TARGET_OUT_OF_RANGE``: a step whose commands leave the stroke, velocity or
   acceleration limit is refused before any of its samples is commanded;
+* ``TARGET_DISCONTINUOUS``: a step whose target path jumps from the last one
+  accepted (the table at rest before the first) faster than the velocity limit
+  between two samples, or its velocity faster than the acceleration limit over
+  one integration step, is refused before any of its samples is commanded (the
+  offline loop's own check, :meth:`stst.envelope.TableLimits.check_commands`);
 * ``FORCE``: the measured (fed-back) force beyond ``force_limit_n``, when given
   (the envelope has no force limit);
 * ``WATCHDOG``: no valid TARGET for ``watchdog_s`` (counted from the first TARGET);
@@ -64,7 +69,10 @@ from __future__ import annotations
 
 import gc
 import math
+import select
+import socket
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -92,6 +100,7 @@ from stst.realtime.link import (
     bind_socket,
     finite_or,
     format_address,
+    read_waiting,
     receive,
     timing_summary,
     wait_until,
@@ -119,6 +128,14 @@ deadline and the state after the step."""
 
 _MAX_PEERS = 16  # senders with a receiver of their own; the others share one
 _ABORT_POLL_S = 0.05  # with a monitor: how often the waits look at its abort [s]
+RECEIVE_BUFFER_BYTES = 1 << 20
+"""The session socket's receive buffer (SO_RCVBUF) [bytes]: some 1,000 datagrams of up to 1 KiB
+(the kernel's accounting doubles the size asked for), while a session's client has at most a few
+in flight: room for a burst that arrives before the session's socket is connected to its client."""
+PENDING_MESSAGES = 64
+"""Accepted messages of the client read while the server waits between samples, kept for the loop
+(an honest client has one TARGET in flight; more than this many are dropped, and the lost TARGET
+trips STEP_ORDER as any lost TARGET does)."""
 
 
 def default_watchdog_s(dt: float) -> float:
@@ -203,6 +220,10 @@ class TableServer:
         self.side = TableSide(hybrid, test.ground, self.steps)
         self._period_ns = 1e9 / hybrid.fs
         self.sock = bind_socket("bind", bind, allow_remote)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+        self._connected = False
+        self._pending: deque = deque()
+        self.dropped_pending = 0
         try:
             self._log = (
                 None
@@ -297,7 +318,9 @@ class TableServer:
         ``counters`` are the session client's :class:`~stst.realtime.Receiver`
         counts, ``counters_other`` those of every other sender together.
         ``max_command_step_m`` is the largest change of the commanded
-        displacement between two samples [m].
+        displacement between two samples [m], from the table's start on (the
+        first command's step included). ``pending_dropped`` counts the
+        client's accepted messages read during a step beyond :data:`PENDING_MESSAGES`.
         """
         own = self._receivers.get(self._peer)
         other = {}
@@ -324,6 +347,7 @@ class TableServer:
             **timing_summary("lateness", lateness),
             **timing_summary("call", self._calls),
             "max_command_step_m": self._max_step,
+            "pending_dropped": self.dropped_pending,
             "peak_table_displacement_m": self._peak_d,
         }
 
@@ -339,7 +363,9 @@ class TableServer:
                 self._hello(*got)
 
     def _run(self) -> None:
-        self._emit(self.side.start())
+        rows = self.side.start()
+        self._last_d = self.side.last_command[0]  # the table's start: the first command step counts too
+        self._emit(rows)
         last_target = None
         watchdog_ns = int(self.watchdog_s * 1e9)
         monitor = self.monitor
@@ -417,6 +443,10 @@ class TableServer:
         )
         if status is WelcomeStatus.ACCEPTED and self._peer is None:
             self._peer, self.state = sender, ServerState.READY
+            # from now on the kernel queues the client's datagrams only: no other local process can
+            # fill the session's receive buffer, or have a datagram of its own read
+            self.sock.connect(sender)
+            self._connected = True
 
     def _welcome_status(self, hello) -> WelcomeStatus:
         dt, fs = self.hybrid.dt, self.hybrid.fs
@@ -442,12 +472,12 @@ class TableServer:
         self._late_arrivals += arrival > self._period_ns * 1e-9
         targets = step_targets(message.fields, self.hybrid.dt)
         wanted, given = side.commands(i, targets)
-        refused = side.check_commands(given)
+        refused = side.check_commands(wanted, given)
         worst = np.nan
         monitor = self.monitor
         if refused is not None:
-            value, _, text = refused
-            self._trip(TripReason.TARGET_OUT_OF_RANGE, value, f"step {i}: {text}, never commanded")
+            text = refused.describe().removeprefix("aborted: ")
+            self._trip(trip_reason(refused.limit), refused.value, f"step {i}: {text}")
         else:
             worst = 0.0
             for k in range(n):
@@ -455,7 +485,7 @@ class TableServer:
                     self._trip(TripReason.OPERATOR, 0.0, monitor.abort_text)
                     break
                 deadline = self._epoch + round((i * n + k) * self._period_ns)
-                late = (wait_until(deadline, self.spin_s) - deadline) / 1e9
+                late = (self._wait(deadline) - deadline) / 1e9
                 self._last_deadline = deadline
                 worst = max(worst, late)
                 sample, rows = side.call(wanted[k], given[k], late, int(self.state), i)
@@ -510,7 +540,7 @@ class TableServer:
         first = max(time.perf_counter_ns(), self._last_deadline + round(self._period_ns))
         for r in range(count):
             deadline = first + round(r * self._period_ns)
-            late = (wait_until(deadline, self.spin_s) - deadline) / 1e9
+            late = (self._wait(deadline) - deadline) / 1e9
             _, rows = self.side.ramp_call(late, int(self.state))
             self._emit(rows)
             self._answer(0.0)
@@ -536,8 +566,45 @@ class TableServer:
 
     # -- datagrams -----------------------------------------------------------------------------
 
+    def _wait(self, deadline_ns: int) -> int:
+        """Wait for a sample's deadline, reading the socket meanwhile; return the time it woke [ns].
+
+        The datagrams that come while the table's samples are commanded are read as they come
+        (:meth:`_drain`), so that the receive buffer never fills during a step; the last
+        ``spin_s`` before the deadline are spun, as :func:`~stst.realtime.link.wait_until` does.
+        """
+        while (left_ns := deadline_ns - time.perf_counter_ns() - int(self.spin_s * 1e9)) > 0:
+            if select.select([self.sock], [], [], left_ns * 1e-9)[0]:
+                self._drain()
+        return wait_until(deadline_ns, self.spin_s)
+
+    def _drain(self) -> None:
+        """Read every datagram waiting; keep the session client's accepted messages for :meth:`_next`."""
+        while (got := read_waiting(self.sock)) is not None:
+            message = self._accepted(*got)
+            if message is None:
+                continue
+            if len(self._pending) < PENDING_MESSAGES:
+                self._pending.append(message)
+            else:
+                self.dropped_pending += 1
+
+    def _accepted(self, data: bytes, sender, received: int):
+        """(message, received, sender) of a datagram the session takes, or None (counted, or answered BUSY)."""
+        message = self._receiver(sender).accept(data)
+        if message is None:
+            return None
+        if sender == self._peer or message.kind is Kind.HELLO:
+            if message.kind is Kind.HELLO and self._peer is not None and sender != self._peer:
+                self._hello(message, received, sender)  # answered BUSY
+                return None
+            return message, received, sender
+        return None
+
     def _next(self, timeout_s: float | None):
         """The next accepted message from the session's client (or any HELLO): (message, received, sender)."""
+        if self._pending:
+            return self._pending.popleft()
         deadline = None if timeout_s is None else time.perf_counter_ns() + int(max(0.0, timeout_s) * 1e9)
         while True:
             left = None if deadline is None else (deadline - time.perf_counter_ns()) / 1e9
@@ -547,14 +614,9 @@ class TableServer:
                     return None
                 continue
             data, sender, received = got
-            message = self._receiver(sender).accept(data)
-            if message is None:
-                continue
-            if sender == self._peer or message.kind is Kind.HELLO:
-                if message.kind is Kind.HELLO and self._peer is not None and sender != self._peer:
-                    self._hello(message, received, sender)  # answered BUSY
-                    continue
-                return message, received, sender
+            taken = self._accepted(data, sender, received)
+            if taken is not None:
+                return taken
 
     def _receiver(self, sender) -> Receiver:
         if sender not in self._receivers and len(self._receivers) >= _MAX_PEERS:
@@ -589,7 +651,10 @@ class TableServer:
         if to is None:
             return
         try:
-            self.sock.sendto(self._sender.encode(kind, fields), to)
+            if self._connected and to == self._peer:
+                self.sock.send(self._sender.encode(kind, fields))
+            elif not self._connected:
+                self.sock.sendto(self._sender.encode(kind, fields), to)
         except OSError:  # the client's host unreachable: the watchdog decides, not the socket
             pass
 

@@ -25,9 +25,10 @@ reaches, so call s fills row s + 1; a servo table holds command s over sample
 s, so call s fills row s with the measurement of the sample before, and the
 last row repeats the last command (the offline loop's convention).
 
-What the offline loop does not do, and the server adds (:meth:`TableSide.check_commands`):
-a step whose commands leave the envelope (stroke, velocity, acceleration) is
-refused before any of its samples is commanded.
+Before any of a step's samples is commanded, :meth:`TableSide.check_commands`
+refuses a step whose commands leave the envelope or whose targets jump from the
+step before (:meth:`TableLoop.check_commands <stst.loop.TableLoop.check_commands>`,
+the offline loop's own check, so that a rehearsal shows what the server does).
 
 Examples
 --------
@@ -52,7 +53,6 @@ import time
 
 import numpy as np
 
-from stst.envelope import LIMIT_UNITS
 from stst.errors import Described, ParameterError
 from stst.loop import CommandStream, Sample, TableLoop
 from stst.motions import GroundKinematics
@@ -85,8 +85,6 @@ SAMPLE_COLUMNS = {
 ``lateness_s`` (how late the call was made after its deadline; NaN for a row without a call),
 ``state`` (the :class:`~stst.realtime.ServerState` code at the call), ``step`` (the integration
 step; −1 in the ramp and the last row) and ``call_s`` (the wall time the call of the table took)."""
-
-_COMMANDED = (("stroke", "displacement"), ("velocity", "velocity"), ("acceleration", "acceleration"))
 
 
 class TableSide:
@@ -156,6 +154,7 @@ class TableSide:
         self.stream = CommandStream(*self._stream_args)
         self.last_command: tuple = (0.0, 0.0, 0.0)
         self._last_target: tuple = (0.0, 0.0, 0.0)
+        self._accepted: tuple = (0.0, 0.0, 0.0)  # the last target of the last step accepted
         self.sample: Sample | None = None
         self.calls = 0
         self._follower = None
@@ -171,7 +170,9 @@ class TableSide:
         first = None
         if self.immediate:
             first = (self.g_d[0], self.g_v[0], self.g_a[0])
-            self.last_command = self._last_target = first
+            self.last_command = self._last_target = self._accepted = first
+        if not self.immediate:
+            self._accepted = (0.0, 0.0, 0.0)  # a servo table starts at rest
         self.sample = self.loop.start(first)
         self.stream = CommandStream(*self._stream_args)
         self.calls = 0
@@ -196,10 +197,19 @@ class TableSide:
         """
         return self.stream.step(i, targets)
 
-    def check_commands(self, commands: list[tuple]) -> tuple[float, float, str] | None:
-        """The first command beyond the envelope's stroke, velocity or acceleration: (value, limit, text), or None.
+    def check_commands(self, targets: list[tuple], commands: list[tuple]):
+        """The step's refusal before any of its samples is commanded, as a :class:`~stst.envelope.Trip`, or None.
 
-        A NaN command is beyond every limit; without an envelope nothing is checked.
+        A command beyond the envelope's stroke, velocity or acceleration, or a
+        target path that jumps from the last target accepted (the table's state
+        at the start): :meth:`TableLoop.check_commands <stst.loop.TableLoop.check_commands>`.
+        A step that passes becomes the last target accepted. Without an
+        envelope nothing is checked.
+
+        Parameters
+        ----------
+        targets, commands : list of tuple
+            From :meth:`commands`.
 
         Examples
         --------
@@ -208,21 +218,15 @@ class TableSide:
         ...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
         ...     "table": {"kind": "paper"}, "controller": {"kind": "tvc"}, "motion": {"synthetic": True}}))
         >>> side = TableSide(test.hybrid, test.ground, steps=128)
-        >>> side.check_commands([(0.3, 0.0, 0.0)])
-        (0.3, 0.25, 'command displacement 0.3 m beyond the stroke limit 0.25 m')
+        >>> side.check_commands([(0.3, 0.0, 0.0)], [(0.3, 0.0, 0.0)]).describe()
+        'aborted: target out of range: command displacement |0.3| m > 0.25 m, never commanded'
+        >>> side.check_commands([(0.2, 0.0, 0.0)], [(0.2, 0.0, 0.0)]).limit
+        'target_discontinuous'
         """
-        limits = self.loop.limits
-        if limits is None:
-            return None
-        bounds = (limits.stroke_m, limits.velocity_m_s, limits.acceleration_m_s2)
-        for command in commands:
-            for index, (limit, what) in enumerate(_COMMANDED):
-                bound, value = bounds[index], float(command[index])
-                if bound is not None and not abs(value) <= bound:
-                    unit = LIMIT_UNITS[limit]
-                    text = f"command {what} {value:.4g} {unit} beyond the {limit} limit {bound:.4g} {unit}"
-                    return value, bound, text
-        return None
+        refused = self.loop.check_commands(self._accepted, targets, commands, self.dt)
+        if refused is None and targets:
+            self._accepted = tuple(targets[-1])
+        return refused
 
     def call(
         self, target: tuple, command: tuple, lateness_s: float, state: int, step: int
