@@ -60,3 +60,12 @@ return find(document);
 def abort_button():
     """The monitor page's abort button in a Selenium driver's page, or None: ``abort_button(driver)``."""
     return lambda driver: driver.execute_script(FIND_ABORT_BUTTON)
+
+
+@pytest.fixture
+def page_at_normal_priority(monkeypatch):
+    """Monitor page processes (stst.monitor.process) started by the test, or by a command it runs, keep
+    the normal priority: on a loaded machine an idle-class page gets no CPU time and never starts."""
+    from stst.monitor.process import PRIORITY_ENV
+
+    monkeypatch.setenv(PRIORITY_ENV, "normal")

@@ -6,8 +6,11 @@ of the client's own timing rows, against which the link line is checked; the pro
 the interlock's ramp to rest (docs/realtime.md), for the page's abort.
 
 Each session starts a server subprocess (some 2.5 s) and runs a second or two of real time. The
-sessions allow a REPLY 50 ms late and never give up on misses, so that this two-core machine's
-stalls only add held rows, which the checks account for.
+sessions allow a REPLY 50 ms late, never give up on misses and give the server a watchdog of a
+minute (:data:`WATCHDOG_S`), so that this two-core machine's stalls only add held rows, which the
+checks account for. The page's abort comes at a known step (the client is held there until the
+page's thread has asked); the clock only bounds the waits for events (:data:`WAIT_S`), it never
+judges how long they took.
 """
 
 from __future__ import annotations
@@ -34,11 +37,20 @@ from stst.realtime.bench import ServerProcess, paper_config
 from stst.realtime.client import RealtimeClient
 from stst.realtime.runlog import read_log
 
-pytestmark = pytest.mark.filterwarnings("ignore::stst.specimens.ModelValidityWarning")
+pytestmark = [
+    pytest.mark.filterwarnings("ignore::stst.specimens.ModelValidityWarning"),
+    pytest.mark.usefixtures("page_at_normal_priority"),  # the page gets CPU time on a loaded machine
+]
 
 DT = 1 / 256
 N = 8  # samples per step at 2048 Hz
 STEP_BOUND = 0.6 / 2048  # v_max/fs of paper_config's envelope [m]
+WATCHDOG_S = 60.0
+"""The server's watchdog: no stall of this machine trips it, so a session ends only as the test says."""
+SERVER = ["--watchdog-s", f"{WATCHDOG_S:g}"]
+"""The ``stst serve`` options of every session here."""
+WAIT_S = 120.0
+"""How long a wait for an event may last: it bounds the wait (an event that never comes); not a verdict."""
 
 IDEAL = """
 [test]
@@ -77,14 +89,14 @@ def _paper(tmp_path, duration_s=2.0):
     return path
 
 
-def _session(config, key_file, tmp_path, buffer, during=None, finish=True):
-    """Run one session on loopback with a ClientTap; (result, tap, server summary, server log).
+def _session(config, key_file, tmp_path, buffer, during=None, finish=True, tap_class=ClientTap):
+    """Run one session on loopback with a ``tap_class``; (result, tap, server summary, server log).
 
     ``during(tap)`` runs on a thread of its own while the client runs (as the page's does).
     """
     test = build(load_config(config))
-    tap = ClientTap(buffer, test)
-    with ServerProcess(config, key_file, log=tmp_path / "server.h5") as server:
+    tap = tap_class(buffer, test)
+    with ServerProcess(config, key_file, log=tmp_path / "server.h5", options=SERVER) as server:
         client = RealtimeClient(
             test,
             config.read_bytes(),
@@ -100,7 +112,8 @@ def _session(config, key_file, tmp_path, buffer, during=None, finish=True):
             helper.start()
         result = client.run()
         if helper is not None:
-            helper.join(5.0)
+            helper.join(WAIT_S)  # bounds the wait; not a verdict
+            assert not helper.is_alive()
     if finish:
         tap.finish(result)
     return result, tap, server.summary, read_log(tmp_path / "server.h5")
@@ -136,8 +149,9 @@ def _nrmse_pct(target, measured):
 def test_every_step_reaches_the_page_as_the_server_measured_it(tmp_path, key_file):
     # the paper's servo table: row i's target is the command of step i+1's first sample
     buffer = FrameBuffer(maxsize=10_000)  # nothing dropped: every frame is checked
-    result, tap, _, log = _session(_paper(tmp_path), key_file, tmp_path, buffer)
+    result, tap, server, log = _session(_paper(tmp_path), key_file, tmp_path, buffer)
     summary = result.summary
+    assert server is not None and server["status"] == "ok", server  # the server ran the session too
     assert summary["status"] == "ok" and summary["steps_done"] == 512
     state, frames = _drain(buffer, tap.fs)
     assert buffer.dropped == 0 and len(frames) == 512 // tap.every + 1
@@ -178,9 +192,11 @@ def test_a_one_frame_buffer_drops_frames_never_samples(tmp_path, key_file):
     config = tmp_path / "ideal.toml"
     config.write_text(IDEAL.format(duration=1.5))
     buffer = FrameBuffer(maxsize=1)  # the page takes no frame while the test runs
-    result, tap, _, log = _session(config, key_file, tmp_path, buffer, finish=False)
+    result, tap, server, log = _session(config, key_file, tmp_path, buffer, finish=False)
+    assert server is not None and server["status"] == "ok", server  # the server ran the session too
     assert result.summary["status"] == "ok"
-    assert buffer.offered >= 384 // tap.every and buffer.dropped == buffer.offered - 1
+    # a frame due every 13 steps (a counter): 384 // 13 offered, all but the first dropped
+    assert buffer.offered == 384 // tap.every == 29 and buffer.dropped == buffer.offered - 1
     frames = [buffer.take(timeout=0)]  # the first frame ...
     tap.finish(result)
     frames.append(buffer.take(timeout=1.0))  # ... and every row since in the last
@@ -198,23 +214,47 @@ def test_a_one_frame_buffer_drops_frames_never_samples(tmp_path, key_file):
     assert f"{state.numbers()['nrmse_d_pct']:.6f}" == f"{_nrmse_pct(target, measured):.6f}"
 
 
+class HeldAtStep(ClientTap):
+    """A ClientTap that holds the client, once the TARGET of step :attr:`STEP` is sent, until the abort is asked for.
+
+    It gives the page's thread (``press``, below) its moment: the abort then comes within a
+    known step, whatever this machine's scheduler does.
+    """
+
+    STEP = 100  # some 0.4 s into the run
+
+    def __init__(self, buffer, test):
+        super().__init__(buffer, test)
+        self.reached = threading.Event()
+
+    def sent(self, i, targets):
+        super().sent(i, targets)
+        if i == self.STEP:
+            self.reached.set()
+            deadline = time.monotonic() + WAIT_S  # bounds the wait; not a verdict
+            while self.abort_text is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+
+
 def test_an_abort_from_the_page_stops_the_client_and_the_table_ramps_to_rest(tmp_path, key_file):
     from stst.monitor.abort import ABORT_TEXT, AbortControl
 
     accepted = []
 
-    def press(tap):  # the page's thread: a valid request, once the run is some 0.4 s in
-        while tap.rows < 100:
-            time.sleep(0.005)
+    def press(tap):  # the page's thread: a valid request, while the client is held at step 100
+        assert tap.reached.wait(WAIT_S)  # bounds the wait; not a verdict
         control = AbortControl.derived(load_key(key_file), tap.request_abort)
         session = control.session()
         accepted.append(control.submit(session, 1, control.tag(session.nonce, 1)))
 
     buffer = FrameBuffer(maxsize=10_000)
-    result, tap, server, log = _session(_paper(tmp_path, 3.0), key_file, tmp_path, buffer, during=press)
+    result, tap, server, log = _session(
+        _paper(tmp_path, 3.0), key_file, tmp_path, buffer, during=press, tap_class=HeldAtStep
+    )
     summary = result.summary
     assert accepted == [True] and tap.abort_text == ABORT_TEXT
-    assert summary["status"] == "aborted" and 100 <= summary["steps_done"] < 300
+    # asked for during step 100: the client stops once that step is over, at its next one
+    assert summary["status"] == "aborted" and summary["steps_done"] == 101
     trip = summary["trip"]
     assert trip["reason"] == "OPERATOR" and trip["by"] == "client" and trip["description"] == ABORT_TEXT
     assert trip["value"] == float(AbortReason.OPERATOR)
@@ -272,7 +312,7 @@ def _press_abort(operator_url: str) -> None:
 def test_run_realtime_with_the_monitor(tmp_path, key_file):
     pytest.importorskip("bokeh")
     config = _paper(tmp_path, 1.0)
-    with ServerProcess(config, key_file) as server:
+    with ServerProcess(config, key_file, options=SERVER) as server:
         argv = _realtime_argv(config, key_file, server.url, tmp_path / "out")
         out = _run([*argv, "--allow-abort", "--json"])
     assert out.exit_code == 0, out.output
@@ -317,24 +357,25 @@ def test_the_pages_abort_button_stops_a_real_time_run(tmp_path, key_file):
     page = PageProcess(1 / DT, limits=test.hybrid.table.limits, abort_key=derive_key(load_key(key_file)))
     tap = ClientTap(page, test)
     page.on_abort = tap.request_abort
-    page.start()
+    page.start(timeout_s=WAIT_S)  # bounds the wait; not a verdict
     try:
         assert re.fullmatch(r"http://127\.0\.0\.1:\d+/#abort=[0-9a-f]{64}", page.operator_url)
         _press_abort(page.operator_url)  # before the run: a page session costs this machine 1-4 s of CPU
-        deadline = time.monotonic() + 10.0
+        deadline = time.monotonic() + WAIT_S  # bounds the wait for the page's request; not a verdict
         while tap.abort_text is None and time.monotonic() < deadline:
             time.sleep(0.02)
         assert tap.abort_text == ABORT_TEXT
-        with ServerProcess(config, key_file, log=tmp_path / "server.h5") as server:
+        with ServerProcess(config, key_file, log=tmp_path / "server.h5", options=SERVER) as server:
             client = RealtimeClient(
                 test, config.read_bytes(), load_key(key_file), server.url, grace_s=0.05, monitor=tap
             )
             result = client.run()
         tap.finish(result)
         summary = result.summary
-        assert page.wait_shown(summary["steps_done"], "aborted", timeout_s=10.0)  # the page's own state
+        # the page's own state (the timeout bounds the wait; not a verdict)
+        assert page.wait_shown(summary["steps_done"], "aborted", timeout_s=WAIT_S)
     finally:
-        page.stop()
+        page.stop(timeout_s=WAIT_S)  # bounds the wait for the child's end; not a verdict
     assert summary["status"] == "aborted" and summary["steps_done"] == 1  # at its first step
     assert summary["trip"]["reason"] == "OPERATOR" and summary["trip"]["description"] == ABORT_TEXT
     assert server.summary["trip"]["reason"] == "ABORT"

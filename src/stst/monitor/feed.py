@@ -35,6 +35,7 @@ import math
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -179,6 +180,12 @@ class LoopTap:
         time sends fewer frames, each with more samples.
     speed : float or None
         Pace the run at ``speed`` × real time (1: real time); None runs it as fast as it goes.
+    clock : callable, optional
+        The wall clock [s] that paces the run and limits the frames to ``rate_hz`` per second:
+        :func:`time.monotonic` (a test passes a fake to count frames against scripted instants).
+    sleep : callable, optional
+        How the tap waits for a paced run's wall-clock time: :func:`time.sleep` (with a fake
+        ``clock``, one that moves it on).
 
     Notes
     -----
@@ -205,9 +212,16 @@ class LoopTap:
     """
 
     def __init__(
-        self, buffer: FrameBuffer | PageProcess, test, rate_hz: float = 20.0, speed: float | None = None
+        self,
+        buffer: FrameBuffer | PageProcess,
+        test,
+        rate_hz: float = 20.0,
+        speed: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
     ):
         self.buffer = buffer
+        self.clock, self.sleep = clock, sleep
         self.fs = float(test.fs)
         self.n = int(test.n)
         self.dt = float(test.dt)
@@ -222,7 +236,7 @@ class LoopTap:
         self._due = -math.inf  # wall-clock time [s] from which the next frame may go
 
     def __call__(self, done: int, total: int, signals: tuple) -> None:
-        self.last_call = time.monotonic()  # after a trip: when the loop stopped
+        self.last_call = self.clock()  # after a trip: when the loop stopped
         if self.started is None:
             self.started = self.last_call
         self.total = total
@@ -231,8 +245,8 @@ class LoopTap:
         if self.speed is not None:
             ahead = done * self.dt / self.speed - (self.last_call - self.started)
             if ahead > 0.0:
-                time.sleep(ahead)
-        now = time.monotonic()
+                self.sleep(ahead)
+        now = self.clock()
         if now < self._due:
             return  # the page has had its frames for this second: the next one carries these samples
         self._next = done + self.every

@@ -128,6 +128,7 @@ class MonitorServer:
         self.abort = abort
         self._stop = threading.Event()
         self._ready = threading.Event()
+        self._error: str | None = None
         self._threads: list[threading.Thread] = []
         self._loop = None
         self._server = None
@@ -144,7 +145,11 @@ class MonitorServer:
         return self.url if self.abort is None else f"{self.url}#{self.abort.fragment}"
 
     def start(self) -> str:
-        """Start serving; return :attr:`url`."""
+        """Start serving; return :attr:`url` once the server listens there.
+
+        It waits for that (Bokeh's imports and server take some 1-2 s of CPU time, much longer
+        on a loaded machine), not for a time: RuntimeError if the server fails to start.
+        """
         require_bokeh()
         if self.port == 0:
             self.port = _free_port(self.address)
@@ -154,7 +159,10 @@ class MonitorServer:
         ]
         for thread in self._threads:
             thread.start()
-        self._ready.wait(10.0)
+        self._ready.wait()
+        if self._error is not None:
+            self.stop()
+            raise RuntimeError(f"the monitor page did not start: {self._error}")
         return self.url
 
     def stop(self) -> None:
@@ -188,20 +196,26 @@ class MonitorServer:
         from bokeh.server.server import Server
         from tornado.ioloop import IOLoop
 
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        self._loop = IOLoop.current()
-        origins = [f"{self.address}:{self.port}", f"localhost:{self.port}"]
-        self._server = Server(
-            {"/": Application(FunctionHandler(self._document))},
-            io_loop=self._loop,
-            address=self.address,
-            port=self.port,
-            allow_websocket_origin=origins,
-        )
-        self._server.start()
+        try:
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            loop = IOLoop.current()
+            origins = [f"{self.address}:{self.port}", f"localhost:{self.port}"]
+            self._server = Server(
+                {"/": Application(FunctionHandler(self._document))},
+                io_loop=loop,
+                address=self.address,
+                port=self.port,
+                allow_websocket_origin=origins,
+            )
+            self._server.start()
+        except Exception as err:  # start() raises it
+            self._error = f"{type(err).__name__}: {err}"
+            self._ready.set()
+            return
+        self._loop = loop
         self._ready.set()
-        self._loop.start()
-        self._loop.close()
+        loop.start()
+        loop.close()
 
     def _document(self, doc) -> None:
         """Build one browser session's page (called by Bokeh for each)."""

@@ -175,8 +175,11 @@ class PageProcess:
         self._listener = threading.Thread(target=self._listen, name="stst-monitor-listen", daemon=True)
         self._listener.start()
         if not self._ready.wait(timeout_s) or self.url is None:
+            why = self._error or (
+                "its process ended" if self._ready.is_set() else f"not ready after {timeout_s:g} s"
+            )
             self.stop()
-            raise RuntimeError(f"the monitor page did not start: {self._error or 'its process ended'}")
+            raise RuntimeError(f"the monitor page did not start: {why}")
         return self.url
 
     @property
@@ -221,16 +224,20 @@ class PageProcess:
             time.sleep(0.02)
         return True
 
-    def stop(self) -> None:
-        """Send what is pending and the end, stop the child (within some seconds) and the listener."""
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Send what is pending and the end, stop the child and the listener.
+
+        A child that has not ended ``timeout_s`` seconds after the end was sent (half of it for
+        the sending) is killed: a bound on the wait for one a loaded machine starves.
+        """
         if self._process is not None:
             with self._write_lock:
-                deadline = time.monotonic() + 5.0
+                deadline = time.monotonic() + timeout_s / 2
                 if self._drain(deadline):
                     self._pending = _message(None)
                     self._drain(deadline)
             try:
-                self._process.wait(10.0)
+                self._process.wait(timeout_s)
             except subprocess.TimeoutExpired:
                 self._process.kill()
                 self._process.wait(5.0)
@@ -386,13 +393,22 @@ def _serve_page(fd: int) -> None:
         page.stop()
 
 
+PRIORITY_ENV = "STST_MONITOR_PAGE_PRIORITY"
+"""The environment variable that sets the page process's priority: ``idle`` (unset: the default) or
+``normal`` (for test suites on a loaded machine, where an idle-class page gets no CPU time)."""
+
+
 def _yield_the_cpus() -> None:
     """Run this process only on CPU time the test leaves: SCHED_IDLE where there is one, else nice 19.
 
     On two vCPUs a real-time server and client leave little; a page process of
     normal priority took 3 ms time slices from them (the scheduler's), and
     sessions with it had samples 3-28 ms late that sessions without it did not.
+    With :data:`PRIORITY_ENV` set to ``normal`` it keeps its priority: on a
+    machine busy with other work an idle-class process gets no CPU time at all.
     """
+    if os.environ.get(PRIORITY_ENV, "idle") == "normal":
+        return
     try:
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     except (AttributeError, OSError):

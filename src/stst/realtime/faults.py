@@ -141,12 +141,18 @@ class FaultProxy:
     ----------
     injected : dict of str to int
         How many datagrams each fault kind spoilt so far.
+    overtaken : dict of str to int
+        By direction (``'TARGET'``: to the server, ``'REPLY'``: to the client),
+        how many datagrams were forwarded while a delayed one of that direction
+        was still held: each went ahead of it, so that it reaches its receiver
+        out of order. A delayed datagram goes out once its time has come,
+        before any datagram read after that.
 
     Examples
     --------
     >>> proxy = FaultProxy("udp://127.0.0.1:47100", scenario("replayed", 5, 0.01))
-    >>> proxy.url.startswith("udp://127.0.0.1:"), proxy.injected["replayed"]
-    (True, 0)
+    >>> proxy.url.startswith("udp://127.0.0.1:"), proxy.injected["replayed"], proxy.overtaken
+    (True, 0, {'TARGET': 0, 'REPLY': 0})
     >>> proxy.close()
     """
 
@@ -161,6 +167,7 @@ class FaultProxy:
         self._client = None
         self._later: list = []
         self.injected = dict.fromkeys(FAULTS, 0)
+        self.overtaken = dict.fromkeys(_MESSAGES, 0)
 
     @property
     def url(self) -> str:
@@ -181,6 +188,10 @@ class FaultProxy:
             ready, _, _ = select.select([self.front, self.back, stop], [], [], timeout)
             if stop in ready:
                 return
+            now = time.perf_counter_ns()  # a delayed datagram that is due goes before those read now
+            while self._later and self._later[0][0] <= now:
+                _, _, data, send, _ = heapq.heappop(self._later)
+                _send(send, data)
             if self.front in ready:
                 data, self._client = self.front.recvfrom(2048)
                 self._pass(data, "TARGET", self.back.send)
@@ -191,36 +202,39 @@ class FaultProxy:
                     continue
                 if self._client is not None:
                     self._pass(data, "REPLY", functools.partial(self._to_client, self._client))
-            now = time.perf_counter_ns()
-            while self._later and self._later[0][0] <= now:
-                _, _, data, send = heapq.heappop(self._later)
-                _send(send, data)
 
     def _to_client(self, client, data: bytes) -> None:
         self.front.sendto(data, client)
 
-    def _pass(self, data: bytes, message: str, send) -> None:
-        fault = self._fault(data, message)
+    def _pass(self, data: bytes, direction: str, send) -> None:
+        fault = self._fault(data, direction)
+        forward = functools.partial(self._forward, direction, send)
         if fault is None:
-            _send(send, data)
+            forward(data)
             return
         self.injected[fault.kind] += 1
         if fault.kind == "delayed":
             due = time.perf_counter_ns() + round(fault.delay_s * 1e9)
-            heapq.heappush(self._later, (due, id(data), data, send))
+            heapq.heappush(self._later, (due, id(data), data, send, direction))
         elif fault.kind == "corrupted":
             spoilt = bytearray(data)
             spoilt[HEADER_SIZE + 5] ^= 0x01
-            _send(send, bytes(spoilt))
+            forward(bytes(spoilt))
         elif fault.kind == "replayed":
-            _send(send, data)
-            _send(send, data)
+            forward(data)
+            forward(data)
         elif fault.kind == "out_of_range":
-            _send(send, self._out_of_range(data, fault.value))
+            forward(self._out_of_range(data, fault.value))
         elif fault.kind == "wrong_key":
-            _send(send, data)
+            forward(data)
             body = data[:-TAG_SIZE]
-            _send(send, body + hmac.digest(self._wrong, body, hashlib.sha256))
+            forward(body + hmac.digest(self._wrong, body, hashlib.sha256))
+
+    def _forward(self, direction: str, send, data: bytes) -> None:
+        """Send ``data`` on now, noting when it goes ahead of a delayed datagram of its ``direction``."""
+        if any(held[4] == direction for held in self._later):
+            self.overtaken[direction] += 1
+        _send(send, data)
 
     def _fault(self, data: bytes, message: str) -> Fault | None:
         if len(data) < HEADER_SIZE + 4:
@@ -254,7 +268,7 @@ def _run(connection, server: str, faults, key) -> None:
         connection.send(proxy.url)
         proxy.serve(connection)
         connection.recv()
-        connection.send(dict(proxy.injected))
+        connection.send((dict(proxy.injected), dict(proxy.overtaken)))
     finally:
         proxy.close()
 
@@ -273,20 +287,24 @@ class ProxyProcess:
         Where the client sends its datagrams (set on entering the context).
     injected : dict of str to int
         What the proxy spoilt, by fault kind (set on leaving the context).
+    overtaken : dict of str to int
+        The datagrams that went ahead of a delayed one, by direction
+        (:attr:`FaultProxy.overtaken`; set on leaving the context).
 
     Examples
     --------
     >>> with ProxyProcess("udp://127.0.0.1:47100", scenario("dropped", 5, 0.01)) as proxy:
     ...     proxy.url.startswith("udp://127.0.0.1:")
     True
-    >>> proxy.injected["dropped"]   # no client came
-    0
+    >>> proxy.injected["dropped"], proxy.overtaken["TARGET"]   # no client came
+    (0, 0)
     """
 
     def __init__(self, server: str, faults, key: bytes | None = None):
         self._args = (server, tuple(faults), key)
         self.url: str | None = None
         self.injected: dict[str, int] = {}
+        self.overtaken: dict[str, int] = {}
         self._process = None
 
     def __enter__(self) -> ProxyProcess:
@@ -304,8 +322,8 @@ class ProxyProcess:
     def __exit__(self, *exc) -> None:
         try:
             self._connection.send("stop")
-            if self._connection.poll(5.0):
-                self.injected = self._connection.recv()
+            if self._connection.poll(30.0):  # bounds the wait for a loaded machine's proxy; not a verdict
+                self.injected, self.overtaken = self._connection.recv()
         except (OSError, EOFError):
             pass
         self._process.join(5.0)
