@@ -57,6 +57,7 @@ from stst.realtime.protocol import (
     ProtocolError,
     Receiver,
     Sender,
+    Session,
     decode,
     encode,
     profile_code,
@@ -67,6 +68,8 @@ from stst.realtime.protocol import (
 
 KEY = bytes(range(32))
 OTHER_KEY = bytes(range(1, 33))
+SESSION = Session(bytes(range(100, 116)), bytes(range(200, 216)))  # the nonces of HELLO and WELCOME
+OPENING_KINDS = (Kind.HELLO, Kind.WELCOME)  # tagged over their own bytes; the others over the nonces too
 DOC = Path(__file__).resolve().parents[1] / "docs" / "protocol.md"
 DIGEST = hashlib.sha256(b"[test]\nkind = 'stst'\n").digest()
 
@@ -77,12 +80,16 @@ SAMPLES = {
         "fs_hz": 2048.0,
         "profile": Profile.CUBIC,
         "config_digest": DIGEST,
+        "client_nonce": SESSION.client_nonce,
     },
     Kind.WELCOME: {
         "status": WelcomeStatus.ACCEPTED,
         "fs_hz": 2048.0,
         "dt_s": 1 / 256,
         "config_digest": DIGEST,
+        "client_nonce": SESSION.client_nonce,
+        "server_nonce": SESSION.server_nonce,
+        "force_n": -0.0625,
     },
     Kind.TARGET: {
         "step": 7,
@@ -111,8 +118,8 @@ SAMPLES = {
 }
 
 SIZES = {  # datagram sizes [bytes], as docs/protocol.md states them
-    Kind.HELLO: 116,
-    Kind.WELCOME: 112,
+    Kind.HELLO: 132,
+    Kind.WELCOME: 152,
     Kind.TARGET: 108,
     Kind.REPLY: 128,
     Kind.ABORT: 64,
@@ -131,11 +138,14 @@ EXAMPLE = {
     "flags": 1,
 }
 EXAMPLE_SEQ, EXAMPLE_TIMESTAMP = 3, 1234.5
+EXAMPLE_SESSION = Session(
+    bytes.fromhex("00112233445566778899aabbccddeeff"), bytes.fromhex("f0e1d2c3b4a5968778695a4b3c2d1e0f")
+)
 
 # independent packing of the documented layout: header <4sHHQdI, payloads field by field
 PAYLOAD_FORMATS = {
-    Kind.HELLO: "<Idd I32s",
-    Kind.WELCOME: "<Idd32s",
+    Kind.HELLO: "<Idd I32s16s",
+    Kind.WELCOME: "<Idd32s16s16sd",
     Kind.TARGET: "<IdddddI",
     Kind.REPLY: "<IdddddIIdd",
     Kind.ABORT: "<I",
@@ -144,12 +154,20 @@ PAYLOAD_FORMATS = {
 }
 
 
-def forge(kind, values, seq, key=KEY, version=1, timestamp=0.0, magic=MAGIC, length=None, fmt=None):
-    """A datagram built from the documented layout with struct and hmac alone (no encode)."""
+def forge(
+    kind, values, seq, key=KEY, version=2, timestamp=0.0, magic=MAGIC, length=None, fmt=None, binding=None
+):
+    """A datagram built from the documented layout with struct and hmac alone (no encode).
+
+    The tag covers ``binding`` and then the bytes before it: by default nothing for HELLO and
+    WELCOME and the session's client nonce and server nonce for the other kinds, as documented.
+    """
     payload = struct.pack(fmt or PAYLOAD_FORMATS[Kind(kind)].replace(" ", ""), *values)
     size = len(payload) if length is None else length
     body = struct.pack("<4sHHQdI", magic, version, kind, seq, timestamp, size) + payload
-    return body + hmac.new(key, body, hashlib.sha256).digest()
+    if binding is None:
+        binding = b"" if kind in OPENING_KINDS else SESSION.client_nonce + SESSION.server_nonce
+    return body + hmac.new(key, binding + body, hashlib.sha256).digest()
 
 
 def sample_values(kind, **changes):
@@ -187,31 +205,33 @@ def test_every_f64_is_aligned_to_8_bytes_from_the_datagram_start():
 
 @pytest.mark.parametrize("kind", list(Kind), ids=[k.name for k in Kind])
 def test_round_trip_of_every_kind(kind):
-    datagram = encode(kind, SAMPLES[kind], seq=5, key=KEY, timestamp=12.25)
+    datagram = encode(kind, SAMPLES[kind], seq=5, key=KEY, timestamp=12.25, session=SESSION)
     assert len(datagram) == SIZES[kind]
-    message = decode(datagram, KEY)
+    message = decode(datagram, KEY, SESSION)
     assert (message.kind, message.seq, message.timestamp) == (kind, 5, 12.25)
     assert message.fields._asdict() == SAMPLES[kind]
     assert type(message.fields) is PAYLOADS[kind].record
     # a named tuple goes in as well as a dict
-    assert encode(kind, message.fields, seq=5, key=KEY, timestamp=12.25) == datagram
+    assert encode(kind, message.fields, seq=5, key=KEY, timestamp=12.25, session=SESSION) == datagram
 
 
 @pytest.mark.parametrize("kind", list(Kind), ids=[k.name for k in Kind])
 def test_encode_matches_the_documented_layout_built_independently(kind):
-    datagram = encode(kind, SAMPLES[kind], seq=9, key=KEY, timestamp=-1.5)
+    datagram = encode(kind, SAMPLES[kind], seq=9, key=KEY, timestamp=-1.5, session=SESSION)
     assert datagram == forge(kind, sample_values(kind), seq=9, timestamp=-1.5)
 
 
 def test_code_fields_come_back_as_their_enum():
-    fields = decode(encode(Kind.REPLY, SAMPLES[Kind.REPLY], 1, KEY, 0.0), KEY).fields
+    fields = decode(encode(Kind.REPLY, SAMPLES[Kind.REPLY], 1, KEY, 0.0, SESSION), KEY, SESSION).fields
     assert isinstance(fields.state, ServerState) and isinstance(fields.trip_reason, TripReason)
-    hello = decode(encode(Kind.HELLO, SAMPLES[Kind.HELLO], 1, KEY, 0.0), KEY).fields
+    hello = decode(encode(Kind.HELLO, SAMPLES[Kind.HELLO], 1, KEY, 0.0, SESSION), KEY, SESSION).fields
     assert hello.profile is Profile.CUBIC and hello.config_digest == DIGEST
 
 
 def test_trip_values_may_be_nan():
-    message = decode(encode(Kind.TRIP, dict(SAMPLES[Kind.TRIP], value=math.nan), 1, KEY, 0.0), KEY)
+    message = decode(
+        encode(Kind.TRIP, dict(SAMPLES[Kind.TRIP], value=math.nan), 1, KEY, 0.0, SESSION), KEY, SESSION
+    )
     assert math.isnan(message.fields.value)
 
 
@@ -224,7 +244,7 @@ def test_trip_values_may_be_nan():
 )
 def test_targets_round_trip_through_the_wire(step, values, a_prev, seq):
     targets = StepTargets(0.0, *values, a_prev=a_prev)
-    message = decode(encode(Kind.TARGET, target_fields(step, targets), seq, KEY, 0.0), KEY)
+    message = decode(encode(Kind.TARGET, target_fields(step, targets), seq, KEY, 0.0, SESSION), KEY, SESSION)
     assert message.seq == seq and message.fields.step == step
     back = step_targets(message.fields, dt=0.0)
     assert (back.d, back.v, back.a, back.d_next, back.a_prev) == (*values, a_prev)
@@ -253,77 +273,146 @@ def test_targets_round_trip_through_the_wire(step, values, a_prev, seq):
 )
 def test_encode_refuses_invalid_input_naming_it(kind, fields, seq, key, name):
     with pytest.raises(ParameterError) as error:
-        encode(kind, fields, seq, key, timestamp=0.0)
+        encode(kind, fields, seq, key, timestamp=0.0, session=SESSION)
     assert error.value.name == name
 
 
 def test_encode_refuses_a_non_finite_timestamp():
     with pytest.raises(ParameterError, match="timestamp"):
-        encode(Kind.BYE, {"steps": 1}, 1, KEY, timestamp=math.nan)
+        encode(Kind.BYE, {"steps": 1}, 1, KEY, timestamp=math.nan, session=SESSION)
 
 
 def test_sender_numbers_from_1_and_skips_nothing_on_a_refusal():
-    sender = Sender(KEY)
-    assert [decode(sender.encode(Kind.BYE, {"steps": 0}), KEY).seq for _ in range(3)] == [1, 2, 3]
+    sender = Sender(KEY, SESSION)
+    assert [decode(sender.encode(Kind.BYE, {"steps": 0}), KEY, SESSION).seq for _ in range(3)] == [1, 2, 3]
     with pytest.raises(ParameterError):
         sender.encode(Kind.BYE, {"steps": -1})
-    assert decode(sender.encode(Kind.BYE, {"steps": 0}), KEY).seq == 4
+    assert decode(sender.encode(Kind.BYE, {"steps": 0}), KEY, SESSION).seq == 4
 
 
 # ---------------------------------------------------------------- the receiver's rejections
 
 
 def test_counters_have_fixed_keys():
-    assert tuple(Receiver(KEY).counts) == COUNTERS
+    assert tuple(Receiver(KEY, session=SESSION).counts) == COUNTERS
     assert set(COUNTERS) == {"accepted", "lost", *REJECTIONS}
 
 
 def test_a_flipped_payload_bit_is_unauthenticated():
-    datagram = bytearray(encode(Kind.TARGET, SAMPLES[Kind.TARGET], 1, KEY, 0.0))
+    datagram = bytearray(encode(Kind.TARGET, SAMPLES[Kind.TARGET], 1, KEY, 0.0, SESSION))
     datagram[HEADER_SIZE + 5] ^= 0x10
-    assert rejected(Receiver(KEY), bytes(datagram)) == "unauthenticated"
+    assert rejected(Receiver(KEY, session=SESSION), bytes(datagram)) == "unauthenticated"
 
 
 def test_no_single_flipped_bit_anywhere_is_accepted():
-    datagram = encode(Kind.TARGET, SAMPLES[Kind.TARGET], 1, KEY, 0.0)
+    datagram = encode(Kind.TARGET, SAMPLES[Kind.TARGET], 1, KEY, 0.0, SESSION)
     framing = set(range(0, 4)) | set(range(24, 28))  # magic and payload length: read before the tag
     for index in range(len(datagram)):
         for bit in range(8):
             corrupt = bytearray(datagram)
             corrupt[index] ^= 1 << bit
-            reason = rejected(Receiver(KEY), bytes(corrupt))
+            reason = rejected(Receiver(KEY, session=SESSION), bytes(corrupt))
             assert reason == ("malformed" if index in framing else "unauthenticated")
 
 
 def test_a_wrong_key_is_unauthenticated():
-    datagram = Sender(OTHER_KEY).encode(Kind.TARGET, SAMPLES[Kind.TARGET])
-    assert rejected(Receiver(KEY), datagram) == "unauthenticated"
+    datagram = Sender(OTHER_KEY, SESSION).encode(Kind.TARGET, SAMPLES[Kind.TARGET])
+    assert rejected(Receiver(KEY, session=SESSION), datagram) == "unauthenticated"
 
 
 def test_every_truncation_is_malformed():
-    datagram = encode(Kind.REPLY, SAMPLES[Kind.REPLY], 1, KEY, 0.0)
-    receiver = Receiver(KEY)
+    datagram = encode(Kind.REPLY, SAMPLES[Kind.REPLY], 1, KEY, 0.0, SESSION)
+    receiver = Receiver(KEY, session=SESSION)
     for size in range(len(datagram)):
         assert rejected(receiver, datagram[:size]) == "malformed"
     assert rejected(receiver, datagram + b"\x00") == "malformed"
 
 
-def test_a_correctly_tagged_version_2_is_wrong_version():
-    assert rejected(Receiver(KEY), forge(Kind.BYE, [1], seq=1, version=2)) == "wrong_version"
+def test_a_correctly_tagged_version_3_is_wrong_version():
+    assert rejected(Receiver(KEY, session=SESSION), forge(Kind.BYE, [1], seq=1, version=3)) == "wrong_version"
+
+
+def test_a_version_1_hello_is_wrong_version_and_says_so():
+    # version 1's HELLO (no nonce, its tag over its own bytes, as every version's HELLO): authentic
+    # without a session, so that a server can tell its peer the version it speaks
+    v1 = forge(Kind.HELLO, [2560, 1 / 256, 2048.0, 2, DIGEST], seq=1, version=1, fmt="<IddI32s")
+    receiver = Receiver(KEY, kinds=FROM_CLIENT)
+    assert rejected(receiver, v1) == "wrong_version"
+    error = receiver.last_rejection
+    assert (error.kind, error.version) == (Kind.HELLO, 1) and "version 1, this side speaks 2" in str(error)
 
 
 def test_the_tag_is_checked_before_the_version():
-    assert rejected(Receiver(KEY), forge(Kind.BYE, [1], seq=1, version=2, key=OTHER_KEY)) == "unauthenticated"
+    forged = forge(Kind.BYE, [1], seq=1, version=3, key=OTHER_KEY)
+    assert rejected(Receiver(KEY, session=SESSION), forged) == "unauthenticated"
+
+
+# ---------------------------------------------------------------- the nonces
+
+
+@pytest.mark.parametrize("kind", [k for k in Kind if k not in OPENING_KINDS], ids=lambda k: k.name)
+def test_nonce_a_datagram_of_another_session_is_unauthenticated(kind):
+    # the same key, the same sequence number: only the nonces differ, the client's or the server's
+    datagram = encode(kind, SAMPLES[kind], 1, KEY, 0.0, SESSION)
+    assert Receiver(KEY, session=SESSION).accept(datagram) is not None
+    for other in (
+        Session(bytes(16), SESSION.server_nonce),
+        Session(SESSION.client_nonce, bytes(16)),
+        Session(SESSION.server_nonce, SESSION.client_nonce),
+    ):
+        assert rejected(Receiver(KEY, session=other), datagram) == "unauthenticated"
+    assert rejected(Receiver(KEY), datagram) == "unauthenticated"  # no session yet
+    assert datagram == forge(kind, sample_values(kind), seq=1)  # the tag as documented
+
+
+@pytest.mark.parametrize("kind", OPENING_KINDS, ids=lambda k: k.name)
+def test_nonce_hello_and_welcome_are_tagged_over_their_own_bytes(kind):
+    datagram = encode(kind, SAMPLES[kind], 1, KEY, 0.0)
+    assert datagram == forge(kind, sample_values(kind), seq=1, binding=b"")
+    assert encode(kind, SAMPLES[kind], 1, KEY, 0.0, SESSION) == datagram  # a session changes nothing
+    assert Receiver(KEY).accept(datagram) is not None
+    assert Receiver(KEY, session=Session(bytes(16), bytes(16))).accept(datagram) is not None
+
+
+def test_nonce_every_other_kind_needs_the_session_to_be_encoded():
+    with pytest.raises(ParameterError) as error:
+        encode(Kind.TARGET, SAMPLES[Kind.TARGET], 1, KEY, 0.0)
+    assert error.value.name == "session"
+    with pytest.raises(ParameterError, match="session"):
+        Sender(KEY).encode(Kind.BYE, {"steps": 1})
+    with pytest.raises(ParameterError, match="session: expected a Session"):
+        Receiver(KEY, session=bytes(32))
+
+
+@pytest.mark.parametrize(
+    ("client", "server", "name"),
+    [
+        (b"short", bytes(16), "client_nonce"),
+        (bytes(16), bytes(17), "server_nonce"),
+        ("x" * 16, bytes(16), "client_nonce"),
+    ],
+)
+def test_nonce_of_another_size_is_refused_naming_it(client, server, name):
+    with pytest.raises(ParameterError) as error:
+        Session(client, server)
+    assert error.value.name == name
+
+
+def test_nonce_a_welcome_must_echo_this_clients_nonce():
+    receiver = Receiver(KEY, kinds=FROM_SERVER, nonce=bytes(16))
+    welcome = encode(Kind.WELCOME, SAMPLES[Kind.WELCOME], 1, KEY, 0.0)  # echoes SESSION's client nonce
+    assert rejected(receiver, welcome) == "replayed"
+    assert Receiver(KEY, kinds=FROM_SERVER, nonce=SESSION.client_nonce).accept(welcome) is not None
 
 
 def test_the_same_datagram_twice_is_replayed():
-    receiver, datagram = Receiver(KEY), Sender(KEY).encode(Kind.BYE, {"steps": 1})
+    receiver, datagram = Receiver(KEY, session=SESSION), Sender(KEY, SESSION).encode(Kind.BYE, {"steps": 1})
     assert receiver.accept(datagram) is not None
     assert rejected(receiver, datagram) == "replayed"
 
 
 def test_an_older_unseen_datagram_is_out_of_order_and_stays_lost():
-    sender, receiver = Sender(KEY), Receiver(KEY)
+    sender, receiver = Sender(KEY, SESSION), Receiver(KEY, session=SESSION)
     first, second, third = (sender.encode(Kind.BYE, {"steps": n}) for n in range(3))
     assert receiver.accept(first).seq == 1
     assert receiver.accept(third).seq == 3
@@ -334,7 +423,7 @@ def test_an_older_unseen_datagram_is_out_of_order_and_stays_lost():
 
 
 def test_a_gap_is_counted_lost_and_the_message_accepted():
-    receiver = Receiver(KEY)
+    receiver = Receiver(KEY, session=SESSION)
     assert receiver.accept(forge(Kind.BYE, [0], seq=1)).seq == 1
     assert receiver.accept(forge(Kind.BYE, [0], seq=5)).seq == 5
     counts = receiver.counts
@@ -343,7 +432,7 @@ def test_a_gap_is_counted_lost_and_the_message_accepted():
 
 
 def test_a_sequence_number_older_than_the_window_is_replayed():
-    receiver = Receiver(KEY)
+    receiver = Receiver(KEY, session=SESSION)
     receiver.accept(forge(Kind.BYE, [0], seq=REPLAY_WINDOW + 10))
     assert rejected(receiver, forge(Kind.BYE, [0], seq=5)) == "replayed"
     assert rejected(receiver, forge(Kind.BYE, [0], seq=15)) == "out_of_order"
@@ -353,13 +442,16 @@ def test_a_sequence_number_older_than_the_window_is_replayed():
 @pytest.mark.parametrize("name", ["d_m", "v_m_s", "a_m_s2", "d_next_m", "a_prev_m_s2"])
 def test_a_non_finite_target_is_malformed(name, bad):
     datagram = forge(Kind.TARGET, sample_values(Kind.TARGET, **{name: bad}), seq=1)
-    assert rejected(Receiver(KEY), datagram) == "malformed"
+    assert rejected(Receiver(KEY, session=SESSION), datagram) == "malformed"
 
 
 @pytest.mark.parametrize("name", ["force_n", "table_d_m", "compute_s"])
 def test_a_non_finite_measurement_is_malformed(name):
     assert (
-        rejected(Receiver(KEY), forge(Kind.REPLY, sample_values(Kind.REPLY, **{name: math.nan}), seq=1))
+        rejected(
+            Receiver(KEY, session=SESSION),
+            forge(Kind.REPLY, sample_values(Kind.REPLY, **{name: math.nan}), seq=1),
+        )
         == "malformed"
     )
 
@@ -396,11 +488,14 @@ def test_a_non_finite_measurement_is_malformed(name):
     ],
 )
 def test_malformed_datagrams(datagram):
-    assert rejected(Receiver(KEY), datagram) == "malformed"
+    assert rejected(Receiver(KEY, session=SESSION), datagram) == "malformed"
 
 
 def test_a_kind_of_the_wrong_direction_is_unexpected_and_changes_nothing():
-    server, client = Receiver(KEY, kinds=FROM_CLIENT), Receiver(KEY, kinds=FROM_SERVER)
+    server, client = (
+        Receiver(KEY, session=SESSION, kinds=FROM_CLIENT),
+        Receiver(KEY, session=SESSION, kinds=FROM_SERVER),
+    )
     reply = forge(Kind.REPLY, sample_values(Kind.REPLY), seq=7)
     assert rejected(server, reply) == "unexpected"
     assert server.newest_seq == 0
@@ -410,25 +505,25 @@ def test_a_kind_of_the_wrong_direction_is_unexpected_and_changes_nothing():
 
 
 def test_rejected_datagrams_never_move_the_sequence_window():
-    receiver = Receiver(KEY)
+    receiver = Receiver(KEY, session=SESSION)
     assert receiver.accept(forge(Kind.BYE, [0], seq=1)) is not None
     forged_future = forge(Kind.BYE, [0], seq=10**6, key=OTHER_KEY)
     assert rejected(receiver, forged_future) == "unauthenticated"
-    assert rejected(receiver, forge(Kind.BYE, [0], seq=10**6, version=2)) == "wrong_version"
+    assert rejected(receiver, forge(Kind.BYE, [0], seq=10**6, version=3)) == "wrong_version"
     assert receiver.accept(forge(Kind.BYE, [0], seq=2)).seq == 2
     assert receiver.counts["lost"] == 0
 
 
 def test_decode_raises_the_reason():
     with pytest.raises(ProtocolError) as error:
-        decode(b"STST", KEY)
+        decode(b"STST", KEY, SESSION)
     assert error.value.reason == "malformed"
 
 
 @settings(max_examples=500, deadline=None)
 @given(st.binary(max_size=300))
 def test_random_bytes_are_never_accepted(data):
-    receiver = Receiver(KEY)
+    receiver = Receiver(KEY, session=SESSION)
     assert receiver.accept(data) is None
     assert receiver.counts["accepted"] == 0
 
@@ -439,14 +534,14 @@ def test_random_well_framed_datagrams_are_never_accepted(kind, seq, data):
     size = PAYLOADS[kind].size
     payload = data.draw(st.binary(min_size=size, max_size=size))
     tag = data.draw(st.binary(min_size=TAG_SIZE, max_size=TAG_SIZE))
-    datagram = struct.pack("<4sHHQdI", MAGIC, 1, kind, seq, 0.0, size) + payload + tag
-    assert rejected(Receiver(KEY), datagram) == "unauthenticated"
+    datagram = struct.pack("<4sHHQdI", MAGIC, 2, kind, seq, 0.0, size) + payload + tag
+    assert rejected(Receiver(KEY, session=SESSION), datagram) == "unauthenticated"
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.integers(1, 3000), max_size=40))
 def test_lost_is_the_newest_minus_the_accepted(order):
-    receiver = Receiver(KEY)
+    receiver = Receiver(KEY, session=SESSION)
     accepted = []
     for seq in order:
         message = receiver.accept(forge(Kind.BYE, [0], seq=seq))
@@ -488,7 +583,7 @@ def doc_block(begin: str) -> str:
 
 
 def example_datagram() -> bytes:
-    return encode(Kind.TARGET, EXAMPLE, EXAMPLE_SEQ, KEY, EXAMPLE_TIMESTAMP)
+    return encode(Kind.TARGET, EXAMPLE, EXAMPLE_SEQ, KEY, EXAMPLE_TIMESTAMP, EXAMPLE_SESSION)
 
 
 def test_doc_tables_are_generated_from_the_code():
@@ -501,10 +596,15 @@ def test_doc_tables_are_generated_from_the_code():
 def test_doc_worked_example_is_what_encode_produces():
     text = DOC.read_text(encoding="utf-8")
     assert bytes.fromhex(re.search(r"Key \(32 bytes, hex\): `([0-9a-f]+)`", text).group(1)) == KEY
+    nonces = [
+        bytes.fromhex(re.search(rf"{who} nonce \(16 bytes, hex\): `([0-9a-f]+)`", text).group(1))
+        for who in ("Client", "Server")
+    ]
+    assert Session(*nonces) == EXAMPLE_SESSION
     hex_block = doc_block("<!-- BEGIN example: hex -->").replace("```text", "").replace("```", "")
     datagram = bytes.fromhex("".join(hex_block.split()))
     assert datagram == example_datagram()
-    message = decode(datagram, KEY)
+    message = decode(datagram, KEY, EXAMPLE_SESSION)
     assert (message.seq, message.timestamp, message.fields._asdict()) == (
         EXAMPLE_SEQ,
         EXAMPLE_TIMESTAMP,
@@ -513,7 +613,9 @@ def test_doc_worked_example_is_what_encode_produces():
     annotated = doc_block("<!-- BEGIN example: annotated -->").replace("```text\n", "").replace("\n```\n", "")
     assert annotated == annotate(datagram)
     body, tag = re.search(r"echo -n ([0-9a-f]+) .*?SHA2-256\(stdin\)= ([0-9a-f]+)", text, flags=re.S).groups()
-    assert (bytes.fromhex(body), bytes.fromhex(tag)) == (datagram[:-TAG_SIZE], datagram[-TAG_SIZE:])
+    covered = EXAMPLE_SESSION.client_nonce + EXAMPLE_SESSION.server_nonce + datagram[:-TAG_SIZE]
+    assert (bytes.fromhex(body), bytes.fromhex(tag)) == (covered, datagram[-TAG_SIZE:])
+    assert hmac.new(KEY, covered, hashlib.sha256).digest() == datagram[-TAG_SIZE:]
 
 
 def test_doc_states_the_sizes():

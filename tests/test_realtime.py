@@ -44,6 +44,7 @@ import subprocess
 import sys
 import time
 import warnings
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -260,6 +261,29 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
         reference = replay["fast"][name]
         assert len(fast[name]) == len(reference) if ran == steps else len(fast[name]) > rows, name
         assert np.array_equal(fast[name][:rows], reference[:rows]), name
+
+
+def test_an_ideal_table_session_starts_from_the_force_in_welcome_and_equals_the_offline_loop(
+    tmp_path, key_file
+):
+    # Reference: the offline loop, whose first fed-back force is the table's measurement at t_0. An
+    # ideal table starts with the ground's acceleration, so f_E,0 is not 0 there (-0.065 N for this
+    # example); protocol version 2 carries it in WELCOME, and the client starts from it: up to the
+    # first missed deadline (all of the run when none missed) every signal equals the offline loop's
+    # to the bit (version 1 started from 0 N and differed from the first step, by 1e-8 m)
+    example = Path(__file__).resolve().parents[1] / "examples" / "ideal_table_synthetic.toml"
+    config = tmp_path / "ideal.toml"
+    config.write_text(example.read_text().replace("duration_s = 10.0", "duration_s = 2.0"))
+    with ServerProcess(config, key_file, options=LONG_WATCHDOG) as server:
+        result = _client(config, key_file, server.url, grace_s=0.05, abort_after=NEVER).run()
+    assert result.summary["status"] == "ok" and server.summary["status"] == "ok"
+    offline = _offline(config)
+    f0 = offline["slow"]["interface_force"][0]
+    assert f0 != 0.0 and result["slow"]["interface_force"][0] == f0
+    missed = result["timing"]["missed"] == 1.0
+    k = int(np.argmax(missed)) + 1 if missed.any() else result["slow"].n_samples
+    for name in offline["slow"].signals:
+        assert np.array_equal(result["slow"][name][:k], offline["slow"][name][:k]), name
 
 
 def test_the_server_refuses_another_test_and_then_runs_this_one(tmp_path, key_file):

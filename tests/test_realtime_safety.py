@@ -26,6 +26,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stst.config import build, config_from_dict, load_config
+from stst.errors import ParameterError
 from stst.hybrid import HybridTest
 from stst.integrators import StepTargets
 from stst.realtime import (
@@ -37,9 +38,11 @@ from stst.realtime import (
     Kind,
     Receiver,
     Sender,
+    Session,
     config_digest,
     generate_key,
     load_key,
+    new_nonce,
     profile_code,
 )
 from stst.realtime.bench import ServerProcess, paper_config
@@ -47,11 +50,12 @@ from stst.realtime.client import RealtimeClient
 from stst.realtime.codes import MAGIC, TripReason, WelcomeStatus
 from stst.realtime.protocol import target_fields
 from stst.realtime.runlog import read_log
-from stst.realtime.server import TableServer
+from stst.realtime.server import MAX_PEERS, TableServer
 
 pytestmark = pytest.mark.filterwarnings("ignore::stst.specimens.ModelValidityWarning")
 
 KEY = bytes(range(32))
+SESSION = Session(bytes(range(16)), bytes(range(16, 32)))  # the fuzzed receiver's session
 FS, DT = 2048.0, 1 / 256
 V_MAX = 0.6  # the paper envelope's velocity limit [m/s]
 STEP_BOUND = V_MAX / FS
@@ -75,10 +79,14 @@ class HandClient:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.settimeout(WAIT_S)
         self.sock.connect((host, int(port)))
-        self.sender, self.receiver = Sender(KEY), Receiver(KEY, kinds=FROM_SERVER)
+        self.nonce = new_nonce()
+        self.sender, self.receiver = Sender(KEY), Receiver(KEY, kinds=FROM_SERVER, nonce=self.nonce)
+        self.sent: list[bytes] = []  # every datagram, as a recorder on the link would keep them
 
     def send(self, kind, fields) -> None:
-        self.sock.send(self.sender.encode(kind, fields))
+        datagram = self.sender.encode(kind, fields)
+        self.sent.append(datagram)
+        self.sock.send(datagram)
 
     def next(self, kind):
         """The next accepted message of ``kind`` (others are skipped)."""
@@ -87,7 +95,8 @@ class HandClient:
             if message is not None and message.kind is kind:
                 return message
 
-    def hello(self, steps: int) -> None:
+    def hello(self, steps: int):
+        """HELLO, and the session of the WELCOME that accepts it; the WELCOME's fields."""
         self.send(
             Kind.HELLO,
             {
@@ -96,9 +105,13 @@ class HandClient:
                 "fs_hz": FS,
                 "profile": profile_code("quadratic"),
                 "config_digest": config_digest(CONFIG_BYTES),
+                "client_nonce": self.nonce,
             },
         )
-        assert self.next(Kind.WELCOME).fields.status is WelcomeStatus.ACCEPTED
+        welcome = self.next(Kind.WELCOME).fields
+        assert welcome.status is WelcomeStatus.ACCEPTED and welcome.client_nonce == self.nonce
+        self.sender.session = self.receiver.session = Session(self.nonce, welcome.server_nonce)
+        return welcome
 
     def target(self, step: int, d: float, v: float = 0.0, a: float = 0.0, d_next: float | None = None):
         targets = StepTargets(t=step * DT, d=d, v=v, a=a, d_next=d if d_next is None else d_next)
@@ -108,9 +121,9 @@ class HandClient:
         self.sock.close()
 
 
-def _serve(tmp_path):
+def _serve(tmp_path, log="server.h5"):
     test = build(config_from_dict(CONFIG))
-    server = TableServer(test, CONFIG_BYTES, KEY, bind="127.0.0.1:0", log=tmp_path / "server.h5")
+    server = TableServer(test, CONFIG_BYTES, KEY, bind="127.0.0.1:0", log=tmp_path / log)
     out: dict = {}
     thread = threading.Thread(target=lambda: out.setdefault("summary", server.serve()), daemon=True)
     thread.start()
@@ -184,13 +197,178 @@ def test_the_offline_loop_refuses_the_same_step():
     assert np.max(np.abs(np.diff(run["fast"]["command_d"]))) <= STEP_BOUND
 
 
+# ------------------------------------------------------------------------ nonces and versions
+
+
+def _raw_socket(url: str) -> socket.socket:
+    host, port = url.removeprefix("udp://").rsplit(":", 1)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(WAIT_S)
+    sock.connect((host, int(port)))
+    return sock
+
+
+def _waiting(sock: socket.socket) -> list[bytes]:
+    """Every datagram already waiting on ``sock``."""
+    sock.setblocking(False)
+    got = []
+    while True:
+        try:
+            got.append(sock.recv(2048))
+        except BlockingIOError:
+            return got
+
+
+def test_nonce_a_session_recorded_and_replayed_into_a_new_server_is_rejected(tmp_path):
+    # Reference: protocol v2 (docs/protocol.md), every tag after WELCOME covers both sides' fresh
+    # nonces. A recording of one session, its HELLO and 100 TARGETs as a process on the link keeps
+    # them, is replayed into a new server with the same key and configuration. The HELLO is authentic
+    # and gets an offer under a new server nonce, under which every recorded TARGET is unauthenticated:
+    # the table does not move for them, the replayer gets no REPLY, and the real client, which comes
+    # next, runs its whole session (no lock-out)
+    _, first, thread, out = _serve(tmp_path, "first.h5")
+    recorder = HandClient(first.url)
+    recorder.hello(first.steps)
+    for i in range(100):
+        recorder.target(i, 0.0)
+        assert recorder.next(Kind.REPLY).fields.step == i
+    recording = list(recorder.sent)
+    assert len(recording) == 101
+    _finish(recorder, thread, out)
+
+    _, server, thread, out = _serve(tmp_path, "second.h5")
+    replayer = _raw_socket(server.url)
+    replayer.send(recording[0])
+    welcome = Receiver(KEY, kinds=FROM_SERVER).accept(replayer.recv(2048))
+    assert welcome.fields.status is WelcomeStatus.ACCEPTED  # an offer, useless without the key
+    for datagram in recording[1:]:
+        replayer.send(datagram)
+    client = HandClient(server.url)  # its HELLO is read after every replayed datagram (one socket, in order)
+    client.hello(server.steps)
+    for i in range(server.steps):
+        client.target(i, 0.0)
+        assert client.next(Kind.REPLY).fields.step == i
+    summary = _finish(client, thread, out)
+    assert summary["status"] == "ok" and summary["steps_done"] == server.steps
+    assert summary["samples"] == server.steps * 8
+    other = summary["counters_other"]
+    assert other["unauthenticated"] == 100 and other["accepted"] == 1  # the TARGETs, the HELLO
+    assert sum(other[r] for r in REJECTIONS) == 100
+    own = summary["counters"]
+    assert own["accepted"] == 1 + server.steps + 1 and not any(own[r] for r in REJECTIONS)
+    assert _waiting(replayer) == []  # no REPLY, no TRIP: nothing but its WELCOME ever went to it
+    replayer.close()
+
+
+def test_nonce_a_stale_welcome_is_refused_by_the_client():
+    # a WELCOME recorded in another session (it echoes another client nonce) is authentic, but stale
+    mine, theirs = new_nonce(), new_nonce()
+    fields = {
+        "status": WelcomeStatus.ACCEPTED,
+        "fs_hz": FS,
+        "dt_s": DT,
+        "config_digest": config_digest(CONFIG_BYTES),
+        "client_nonce": theirs,
+        "server_nonce": new_nonce(),
+        "force_n": 0.0,
+    }
+    receiver = Receiver(KEY, kinds=FROM_SERVER, nonce=mine)
+    assert receiver.accept(Sender(KEY).encode(Kind.WELCOME, fields)) is None
+    assert receiver.last_rejection.reason == "replayed" and receiver.counts["replayed"] == 1
+    assert receiver.accept(Sender(KEY).encode(Kind.WELCOME, fields | {"client_nonce": mine})) is not None
+
+
+def _v1_hello(steps: int) -> bytes:
+    """A HELLO of protocol version 1, built from its documented layout (no nonce; the tag over its bytes)."""
+    payload = struct.pack(
+        "<IddI32s", steps, DT, FS, int(profile_code("quadratic")), config_digest(CONFIG_BYTES)
+    )
+    body = struct.pack("<4sHHQdI", MAGIC, 1, int(Kind.HELLO), 1, 0.0, len(payload)) + payload
+    return body + hmac.digest(KEY, body, hashlib.sha256)
+
+
+def test_nonce_a_client_of_protocol_version_1_is_refused_with_version_mismatch(tmp_path):
+    # Reference: the version negotiation of docs/protocol.md. A version 1 HELLO is authentic (HELLO's
+    # tag covers its own bytes in every version) and answered by a WELCOME VERSION_MISMATCH in the
+    # server's version, authentic over its own bytes too, so that any version's client can read it;
+    # the server notes the refusal and goes on waiting: a version 2 client then runs its session
+    _, server, thread, out = _serve(tmp_path)
+    old = _raw_socket(server.url)
+    old.send(_v1_hello(server.steps))
+    answer = old.recv(2048)
+    assert struct.unpack_from("<H", answer, 4)[0] == PROTOCOL_VERSION == 2
+    assert hmac.digest(KEY, answer[:-32], hashlib.sha256) == answer[-32:]
+    welcome = Receiver(KEY, kinds=FROM_SERVER).accept(answer).fields
+    assert welcome.status is WelcomeStatus.VERSION_MISMATCH and welcome.server_nonce == bytes(16)
+    client = HandClient(server.url)
+    client.hello(server.steps)
+    client.send(Kind.ABORT, {"reason": 1})
+    summary = _finish(client, thread, out)
+    host, port = old.getsockname()
+    assert summary["hellos_refused"] == [
+        {"client": f"udp://{host}:{port}", "status": "VERSION_MISMATCH", "version": 1}
+    ]
+    assert summary["counters_other"]["wrong_version"] == 1 and summary["trip"]["reason"] == "ABORT"
+    old.close()
+
+
+def test_nonce_the_client_names_the_version_of_a_server_that_speaks_another():
+    # a server of a later version answers this client's HELLO with an authentic WELCOME of its own
+    # version: the client stops with an error naming both versions, not with a timeout
+    fake = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    fake.bind(("127.0.0.1", 0))
+    fake.settimeout(WAIT_S)
+
+    def answer():
+        _, client = fake.recvfrom(2048)
+        payload = bytes(PAYLOADS[Kind.WELCOME].size)
+        body = struct.pack("<4sHHQdI", MAGIC, 3, int(Kind.WELCOME), 1, 0.0, len(payload)) + payload
+        fake.sendto(body + hmac.digest(KEY, body, hashlib.sha256), client)
+
+    thread = threading.Thread(target=answer, daemon=True)
+    thread.start()
+    url = f"udp://127.0.0.1:{fake.getsockname()[1]}"
+    client = RealtimeClient(build(config_from_dict(CONFIG)), CONFIG_BYTES, KEY, url, hello_timeout_s=WAIT_S)
+    with pytest.raises(
+        ParameterError, match=r"speaking protocol version 2 at .*, got one speaking version 3"
+    ):
+        client.run()
+    thread.join(WAIT_S)
+    fake.close()
+
+
+def test_flood_from_many_sockets_keeps_the_server_bounded_and_counts_every_datagram(tmp_path):
+    # 40 other sockets send 5 garbage datagrams each before the client's HELLO: the server keeps a
+    # receiver for at most MAX_PEERS senders (the one heard from longest ago makes room, its counts
+    # kept), every datagram is counted once, and the session runs as without them
+    _, server, thread, out = _serve(tmp_path)
+    others = [_raw_socket(server.url) for _ in range(40)]
+    for sock in others:
+        for n in range(5):
+            sock.send(b"garbage" * (n + 1))
+    client = HandClient(server.url)
+    client.hello(server.steps)
+    client.target(0, 0.0)
+    assert client.next(Kind.REPLY).fields.step == 0
+    client.send(Kind.ABORT, {"reason": 1})
+    summary = _finish(client, thread, out)
+    assert server.tracked_senders <= MAX_PEERS
+    assert summary["counters_other"]["malformed"] == 200 and summary["counters_other"]["accepted"] == 0
+    own = summary["counters"]
+    assert own["accepted"] == 4 and not any(own[r] for r in REJECTIONS)  # HELLO, TARGET, ABORT, BYE
+    for sock in others:
+        sock.close()
+
+
 # ------------------------------------------------------------------------ fuzzed receiver, flood
 
 
-def _tagged(kind, payload: bytes, seq: int, version: int = PROTOCOL_VERSION) -> bytes:
-    """A datagram of raw ``payload`` bytes with a correct tag: authentic, whatever its content."""
+def _tagged(
+    kind, payload: bytes, seq: int, version: int = PROTOCOL_VERSION, binding=SESSION.binding
+) -> bytes:
+    """A datagram of raw ``payload`` bytes with a correct tag (over ``binding``, then the bytes): authentic."""
     body = struct.pack("<4sHHQdI", MAGIC, version, int(kind), seq, 0.0, len(payload)) + payload
-    return body + hmac.digest(KEY, body, hashlib.sha256)
+    return body + hmac.digest(KEY, binding + body, hashlib.sha256)
 
 
 def _garbage(draw, seq: int, valid: bytes):
@@ -221,7 +399,7 @@ def test_fuzz_the_receiver_never_raises_never_acts_on_a_rejection_and_counts_eac
     # before; everything else is dropped and counted by its reason. A stream of the client's valid
     # TARGETs with hostile datagrams between them, each spoilt in a way a fuzzer or an attacker
     # would: the valid ones, and only they, come out, in order; every other one is counted once.
-    sender, receiver = Sender(KEY), Receiver(KEY, kinds=FROM_CLIENT)
+    sender, receiver = Sender(KEY, SESSION), Receiver(KEY, kinds=FROM_CLIENT, session=SESSION)
     valid_out, expected = [], {"malformed": 0, "unexpected": 0}
     hostile = 0
     for step in range(data.draw(st.integers(1, 12))):

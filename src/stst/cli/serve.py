@@ -215,6 +215,9 @@ def serve_command(
             f"{counters.get('accepted', 0)} / "
             f"{sum(v for k, v in counters.items() if k not in ('accepted', 'lost'))}",
         )
+        for refusal in summary["hellos_refused"]:
+            version = f" (protocol version {refusal['version']})" if "version" in refusal else ""
+            table.add_row("HELLO refused", escape(f"{refusal['client']}: {refusal['status']}{version}"))
         stdout_console().print(table)
         if log is not None:
             stdout_console().print(f"wrote {escape(str(log))}")

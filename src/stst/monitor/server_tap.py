@@ -290,13 +290,7 @@ class ServerTap:
     def _link(self, summary: dict | None = None) -> str:
         server = self.server
         if summary is None:
-            own = server._receivers.get(server._peer)
-            other: dict = {}
-            for peer, receiver in list(server._receivers.items()):
-                if peer != server._peer:
-                    for name, count in receiver.counts.items():
-                        other[name] = other.get(name, 0) + count
-            counts = None if own is None else own.counts
+            counts, other = server.counters()
             late_arrivals, late = server._late_arrivals, self._late
             lateness = _percentiles(self._lateness)
             served = _percentiles(server._served[-self._steps_keep :])

@@ -8,9 +8,9 @@ and its description for people in :mod:`stst.realtime.layout_doc`), and
 
 Examples
 --------
->>> from stst.realtime import Kind, Receiver, Sender
->>> key = bytes(range(32))
->>> Receiver(key).accept(Sender(key).encode(Kind.BYE, {"steps": 0})).kind
+>>> from stst.realtime import Kind, Receiver, Sender, Session, new_nonce
+>>> key, session = bytes(range(32)), Session(new_nonce(), new_nonce())
+>>> Receiver(key, session=session).accept(Sender(key, session).encode(Kind.BYE, {"steps": 0})).kind
 <Kind.BYE: 7>
 """
 
@@ -19,6 +19,7 @@ from __future__ import annotations
 from stst.realtime.codes import (
     COUNTERS,
     MAX_DATAGRAM_BYTES,
+    NONCE_SIZE,
     PROTOCOL_VERSION,
     REJECTIONS,
     TAG_SIZE,
@@ -35,6 +36,7 @@ from stst.realtime.layout import (
     FROM_CLIENT,
     FROM_SERVER,
     HEADER_SIZE,
+    OPENING,
     PAYLOADS,
 )
 from stst.realtime.protocol import (
@@ -42,9 +44,11 @@ from stst.realtime.protocol import (
     ProtocolError,
     Receiver,
     Sender,
+    Session,
     config_digest,
     decode,
     encode,
+    new_nonce,
     profile_code,
     step_targets,
     target_fields,
@@ -62,6 +66,8 @@ __all__ = [
     "FROM_SERVER",
     "HEADER_SIZE",
     "MAX_DATAGRAM_BYTES",
+    "NONCE_SIZE",
+    "OPENING",
     "PAYLOADS",
     "PROTOCOL_VERSION",
     "REJECTIONS",
@@ -74,12 +80,14 @@ __all__ = [
     "Receiver",
     "Sender",
     "ServerState",
+    "Session",
     "TargetFlags",
     "TripReason",
     "WelcomeStatus",
     "config_digest",
     "decode",
     "encode",
+    "new_nonce",
     "profile_code",
     "step_targets",
     "target_fields",

@@ -5,10 +5,13 @@ reference loop (paper §3.3 steps 2–4, the explicit CDM of
 :class:`~stst.integrators.CentralDifference`); the table half runs in the
 server (:mod:`stst.realtime.server`). One session:
 
-1. HELLO (Δt, fs, steps, profile, the configuration file's digest), answered
-   by WELCOME: a refusal is an error naming the server's reason;
+1. HELLO (Δt, fs, steps, profile, the configuration file's digest and a fresh
+   nonce), answered by WELCOME (the server's nonce, the force at t_0): a
+   refusal is an error naming the server's reason, a server of another
+   protocol version an error naming its version; from then on every datagram's
+   tag covers both nonces (:class:`~stst.realtime.protocol.Session`);
 2. step i starts at T0 + i·Δt on the client's clock: with the force f_{E,i}
-   (0 at i = 0: the load cell is tared with the table at rest) the integrator
+   (at i = 0 WELCOME's, measured by the server at t_0 with the table at rest) the integrator
    gives the step's targets, sent as TARGET; the client then waits for the
    REPLY of step i, which carries f_{E,i+1}, until the step's deadline
    T0 + (i+1)·Δt (plus ``grace_s``, 0 by default);
@@ -58,15 +61,19 @@ from stst.errors import Described, ParameterError, check_choice, check_nonnegati
 from stst.motions import GroundKinematics
 from stst.realtime import (
     FROM_SERVER,
+    PROTOCOL_VERSION,
     AbortReason,
     Kind,
+    ProtocolError,
     Receiver,
     Sender,
     ServerState,
+    Session,
     TripReason,
     WelcomeStatus,
     check_key,
     config_digest,
+    new_nonce,
     profile_code,
     target_fields,
 )
@@ -222,8 +229,10 @@ class RealtimeClient:
         self.monitor = monitor
         self.steps = int(np.floor(test.ground.run_length(test.duration) / hybrid.dt + 1e-9))
         self.sock = connect_socket("controller", controller)
+        self._nonce = new_nonce()  # this session's: a WELCOME must echo it, every later tag covers it
         self._sender = Sender(self._key)
-        self._receiver = Receiver(self._key, kinds=FROM_SERVER)
+        self._receiver = Receiver(self._key, kinds=FROM_SERVER, nonce=self._nonce)
+        self._force0 = 0.0  # the force at t_0, from WELCOME
         self.status = "ok"
         self.trip: dict | None = None
         self.server_bye = False
@@ -328,7 +337,7 @@ class RealtimeClient:
         ag, vg, dg = ground
         dt_ns, grace_ns = self.hybrid.dt * 1e9, round(self.grace_s * 1e9)
         cdm.reset()
-        force, consecutive, i, sent = 0.0, 0, 0, 0
+        force, consecutive, i, sent = self._force0, 0, 0, 0
         self._held = -1  # the step over whose REPLY the monitor is told after the next TARGET
         t0 = time.perf_counter_ns() + 1_000_000
         try:
@@ -416,6 +425,7 @@ class RealtimeClient:
             "fs_hz": hybrid.fs,
             "profile": profile_code(hybrid.profile),
             "config_digest": config_digest(self.config_bytes),
+            "client_nonce": self._nonce,
         }
         end = time.perf_counter_ns() + int(self.hello_timeout_s * 1e9)
         while (now := time.perf_counter_ns()) < end:
@@ -431,11 +441,24 @@ class RealtimeClient:
                     raise ParameterError(
                         "controller", expected, Described(f"{status.name} ({status.meaning})")
                     )
+                session = Session(self._nonce, welcome.fields.server_nonce)
+                self._sender.session = self._receiver.session = session
+                self._force0 = welcome.fields.force_n
                 return
-        given = Described(f"no WELCOME within {self.hello_timeout_s:g} s")
-        raise ParameterError(
-            "controller", f"a table server answering at {self.controller} (stst serve)", given
+        # a server of protocol version 1 counts a HELLO of another version as wrong_version, unanswered
+        given = (
+            f"no WELCOME within {self.hello_timeout_s:g} s (a server of protocol version 1 does not answer)"
         )
+        raise ParameterError(
+            "controller", f"a table server answering at {self.controller} (stst serve)", Described(given)
+        )
+
+    def _check_version(self, rejection: ProtocolError | None) -> None:
+        """Before the session: an authentic WELCOME of another protocol version ends the HELLO with its version."""
+        if rejection is not None and rejection.reason == "wrong_version" and rejection.kind == Kind.WELCOME:
+            expected = f"a table server speaking protocol version {PROTOCOL_VERSION} at {self.controller}"
+            given = Described(f"one speaking version {rejection.version} (update one side)")
+            raise ParameterError("controller", expected, given)
 
     def _await_reply(self, i: int, deadline: int):
         """The REPLY of step ``i`` by ``deadline`` as (fields, read time), or None (a miss, or the server stopped)."""
@@ -519,6 +542,8 @@ class RealtimeClient:
             message = self._receiver.accept(got[0])
             if message is not None:
                 return message, got[2]
+            if self._receiver.session is None:
+                self._check_version(self._receiver.last_rejection)
 
     def _send(self, kind: Kind, fields: dict) -> int:
         datagram = self._sender.encode(kind, fields)

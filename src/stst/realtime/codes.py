@@ -17,6 +17,7 @@ __all__ = [
     "MAGIC",
     "PROTOCOL_VERSION",
     "TAG_SIZE",
+    "NONCE_SIZE",
     "MAX_DATAGRAM_BYTES",
     "REPLAY_WINDOW",
     "REJECTIONS",
@@ -34,11 +35,17 @@ __all__ = [
 MAGIC = b"STST"
 """The first four bytes of every datagram."""
 
-PROTOCOL_VERSION = 1
-"""The version this module speaks; a datagram of another version is refused."""
+PROTOCOL_VERSION = 2
+"""The version this module speaks; a datagram of another version is refused (``wrong_version``).
+
+Version 2 binds a fresh nonce of each side, sent in HELLO and WELCOME, into the tag of every
+later datagram, and carries the force at t_0 in WELCOME. Version 1 had neither."""
 
 TAG_SIZE = 32
 """Length of the HMAC-SHA256 tag at the end of every datagram [bytes]."""
+
+NONCE_SIZE = 16
+"""Length of HELLO's client nonce and WELCOME's server nonce [bytes]: 128 random bits each."""
 
 MAX_DATAGRAM_BYTES = 1024
 """A longer datagram is ``malformed`` before its tag is computed (bounds the work per datagram)."""
@@ -114,6 +121,10 @@ class WelcomeStatus(_Code):
     PROFILE_UNSUPPORTED = 3, "the server does not run this profile"
     BUSY = 4, "another client's session is open"
     NOT_READY = 5, "the table is not ready (hydraulics off, interlock not reset)"
+    VERSION_MISMATCH = (
+        6,
+        "the HELLO is of another protocol version; this WELCOME's header version is the server's",
+    )
 
 
 class ServerState(_Code):

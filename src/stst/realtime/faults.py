@@ -15,14 +15,16 @@ the TARGET or the REPLY of a given step, once each. The faults
     forwarded twice (a duplicate, or a recorded datagram played back);
 ``out_of_range``
     a TARGET whose displacement is replaced by ``value`` and re-signed with
-    the real key, so that it is authentic (a client gone wrong);
+    the real key and the session's nonces, so that it is authentic (a client
+    gone wrong);
 ``wrong_key``
-    forwarded, and followed by a forged copy signed with another key (an
-    attacker without the key).
+    forwarded, and followed by a forged copy signed with another key over
+    the session's nonces (an attacker without the key).
 
 The proxy reads only the framing of the datagrams (``docs/protocol.md``:
 the kind at byte 6, the step of a TARGET or REPLY in the first 4 bytes of
-the payload); it needs the key for ``out_of_range`` only. It runs in a
+the payload) and the nonces of HELLO and WELCOME as they pass; it needs the
+key for ``out_of_range`` only. It runs in a
 process of its own (:class:`ProxyProcess`), so that it takes no time from
 the client or the server.
 
@@ -48,7 +50,7 @@ import time
 from dataclasses import dataclass
 
 from stst.errors import ParameterError, check_choice, check_nonnegative
-from stst.realtime import HEADER_SIZE, TAG_SIZE, Kind, decode, encode
+from stst.realtime import HEADER_SIZE, PAYLOADS, TAG_SIZE, Kind, Session, decode, encode
 from stst.realtime.link import bind_socket, connect_socket, format_address
 
 __all__ = ["FAULTS", "Fault", "scenario", "FaultProxy", "ProxyProcess"]
@@ -165,6 +167,8 @@ class FaultProxy:
         self.front = bind_socket("bind", bind)
         self.back = connect_socket("server", server)
         self._client = None
+        self._client_nonce: bytes | None = None
+        self._session: Session | None = None  # learnt from the HELLO and WELCOME that pass
         self._later: list = []
         self.injected = dict.fromkeys(FAULTS, 0)
         self.overtaken = dict.fromkeys(_MESSAGES, 0)
@@ -207,6 +211,7 @@ class FaultProxy:
         self.front.sendto(data, client)
 
     def _pass(self, data: bytes, direction: str, send) -> None:
+        self._learn(data)
         fault = self._fault(data, direction)
         forward = functools.partial(self._forward, direction, send)
         if fault is None:
@@ -228,13 +233,31 @@ class FaultProxy:
         elif fault.kind == "wrong_key":
             forward(data)
             body = data[:-TAG_SIZE]
-            forward(body + hmac.digest(self._wrong, body, hashlib.sha256))
+            binding = b"" if self._session is None else self._session.binding
+            forward(body + hmac.digest(self._wrong, binding + body, hashlib.sha256))
 
     def _forward(self, direction: str, send, data: bytes) -> None:
         """Send ``data`` on now, noting when it goes ahead of a delayed datagram of its ``direction``."""
         if any(held[4] == direction for held in self._later):
             self.overtaken[direction] += 1
         _send(send, data)
+
+    def _learn(self, data: bytes) -> None:
+        """Note the client's nonce of a HELLO, the session's nonces of the WELCOME that echoes it."""
+        if len(data) < HEADER_SIZE:
+            return
+        kind = struct.unpack_from("<H", data, _KIND_AT)[0]
+        if (
+            kind not in (Kind.HELLO, Kind.WELCOME)
+            or len(data) != HEADER_SIZE + PAYLOADS[kind].size + TAG_SIZE
+        ):
+            return
+        payload = PAYLOADS[kind]
+        fields = dict(zip(payload.names, payload.layout.unpack_from(data, HEADER_SIZE), strict=True))
+        if kind == Kind.HELLO:
+            self._client_nonce = fields["client_nonce"]
+        elif fields["client_nonce"] == self._client_nonce and fields["status"] == 0:
+            self._session = Session(fields["client_nonce"], fields["server_nonce"])
 
     def _fault(self, data: bytes, message: str) -> Fault | None:
         if len(data) < HEADER_SIZE + 4:
@@ -250,9 +273,9 @@ class FaultProxy:
         return None
 
     def _out_of_range(self, data: bytes, value: float) -> bytes:
-        message = decode(data, self._key)
+        message = decode(data, self._key, self._session)
         fields = message.fields._asdict() | {"d_m": value, "d_next_m": value}
-        return encode(Kind.TARGET, fields, message.seq, self._key, message.timestamp)
+        return encode(Kind.TARGET, fields, message.seq, self._key, message.timestamp, self._session)
 
 
 def _send(send, data: bytes) -> None:

@@ -23,6 +23,7 @@ from numbers import Integral, Real
 from typing import Any
 
 from stst.realtime.codes import (
+    NONCE_SIZE,
     PROTOCOL_VERSION,
     AbortReason,
     Kind,
@@ -33,7 +34,15 @@ from stst.realtime.codes import (
     WelcomeStatus,
 )
 
-_TYPES = {"4s": "bytes[4]", "32s": "bytes[32]", "H": "u16", "I": "u32", "Q": "u64", "d": "f64"}
+_TYPES = {
+    "4s": "bytes[4]",
+    "16s": "bytes[16]",
+    "32s": "bytes[32]",
+    "H": "u16",
+    "I": "u32",
+    "Q": "u64",
+    "d": "f64",
+}
 
 
 @dataclass(frozen=True)
@@ -261,6 +270,7 @@ __all__ = [
     "PAYLOADS",
     "FROM_CLIENT",
     "FROM_SERVER",
+    "OPENING",
 ]
 
 """The header's fields, in wire order."""
@@ -287,6 +297,8 @@ def _f64(name: str, unit: str, doc: str, finite: bool = True) -> Field:
 
 
 _DIGEST = Field("config_digest", "32s", "", "SHA-256 of the test's configuration file (its exact bytes)")
+_NONCE = f"{NONCE_SIZE}s"
+_CLIENT_NONCE = "the client's fresh random nonce for this session (new for every session)"
 
 PAYLOADS: dict[Kind, Payload] = {
     p.kind: p
@@ -301,17 +313,36 @@ PAYLOADS: dict[Kind, Payload] = {
                 _f64("fs_hz", "Hz", "controller sampling rate the client assumes"),
                 _u32("profile", "intra-step command profile", Profile),
                 _DIGEST,
+                Field("client_nonce", _NONCE, "", _CLIENT_NONCE),
             ),
         ),
         Payload(
             Kind.WELCOME,
             "server",
-            "The answer to HELLO: accepted, or why not, with the server's own settings.",
+            "The answer to HELLO: accepted, or why not, with the server's own settings, "
+            "the session's nonces and the force at t_0.",
             (
                 _u32("status", "0: accepted; otherwise why the HELLO is refused", WelcomeStatus),
                 _f64("fs_hz", "Hz", "the server's controller sampling rate"),
                 _f64("dt_s", "s", "the integration step the server expects"),
                 _DIGEST,
+                Field(
+                    "client_nonce",
+                    _NONCE,
+                    "",
+                    "the HELLO's client_nonce, echoed (zeros: a HELLO of another version)",
+                ),
+                Field(
+                    "server_nonce",
+                    _NONCE,
+                    "",
+                    "the server's fresh random nonce for this session; zeros when refused",
+                ),
+                _f64(
+                    "force_n",
+                    "N",
+                    "interface force measured at t_0, the table at rest (f_E,0); 0 when refused",
+                ),
             ),
         ),
         Payload(
@@ -383,3 +414,8 @@ FROM_CLIENT = frozenset(k for k, p in PAYLOADS.items() if p.sender in ("client",
 
 FROM_SERVER = frozenset(k for k, p in PAYLOADS.items() if p.sender in ("server", "either"))
 """The kinds a server sends (a client's :class:`Receiver` accepts these)."""
+
+OPENING = frozenset({Kind.HELLO, Kind.WELCOME})
+"""The kinds whose tag covers their own bytes alone, in every protocol version (the others' tags
+also cover the session's nonces): a peer of another version can authenticate them and read the
+version in the header, which is how versions are told apart."""

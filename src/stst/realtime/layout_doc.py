@@ -2,8 +2,9 @@
 
 Examples
 --------
->>> from stst.realtime import Kind, Sender
->>> datagram = Sender(bytes(range(32))).encode(Kind.BYE, {"steps": 2}, timestamp=0.0)
+>>> from stst.realtime import Kind, Sender, Session
+>>> session = Session(bytes(16), bytes(16))
+>>> datagram = Sender(bytes(range(32)), session).encode(Kind.BYE, {"steps": 2}, timestamp=0.0)
 >>> print(annotate(datagram).splitlines()[0].split())
 ['0', '53', '54', '53', '54', 'magic', '=', "b'STST'"]
 """
@@ -23,7 +24,7 @@ from stst.realtime.codes import (
     WelcomeStatus,
     _Code,
 )
-from stst.realtime.layout import HEADER_FIELDS, HEADER_SIZE, PAYLOADS, Field
+from stst.realtime.layout import HEADER_FIELDS, HEADER_SIZE, OPENING, PAYLOADS, Field
 from stst.realtime.protocol import ProtocolError, _framed
 
 __all__ = [
@@ -41,6 +42,12 @@ def _value_text(f: Field, value: Any) -> str:
         return f"{value} (unknown)"
 
 
+def _covered(kind: int, last: int) -> str:
+    """What the tag of a datagram of ``kind`` covers, its bytes ending at offset ``last``."""
+    nonces = "" if kind in OPENING else "client_nonce ‖ server_nonce ‖ "
+    return f"{nonces}bytes 0-{last}"
+
+
 def _hex_rows(offset: int, chunk: bytes, label: str) -> list[str]:
     rows = []
     for start in range(0, len(chunk), 16):
@@ -52,14 +59,19 @@ def _hex_rows(offset: int, chunk: bytes, label: str) -> list[str]:
 def annotate(datagram: bytes | bytearray | memoryview) -> str:
     """A field-by-field dump of a datagram (offset, bytes, field = value), for comparing implementations.
 
-    Reads the header's kind and that kind's layout; does not check the tag.
+    Reads the header's kind and that kind's layout; does not check the tag (whose
+    input is said: the session's nonces, then the bytes before it, for every kind
+    but HELLO and WELCOME).
 
     Examples
     --------
-    >>> from stst.realtime import Kind, encode
-    >>> datagram = encode(Kind.BYE, {"steps": 7}, seq=1, key=bytes(16), timestamp=0.0)
+    >>> from stst.realtime import Kind, Session, encode
+    >>> session = Session(bytes(16), bytes(16))
+    >>> datagram = encode(Kind.BYE, {"steps": 7}, seq=1, key=bytes(16), timestamp=0.0, session=session)
     >>> print(annotate(datagram).splitlines()[2])
        6  07 00                                            kind = 7 (BYE)
+    >>> print(annotate(datagram).splitlines()[-2])
+      32  4d 79 fe 23 1f 52 df 2c 06 ee 27 74 6a 4b ec ec  tag = HMAC-SHA256(key, client_nonce ‖ server_nonce ‖ bytes 0-31)
     """
     data = bytes(memoryview(datagram))
     header = _framed(data)
@@ -72,14 +84,17 @@ def annotate(datagram: bytes | bytearray | memoryview) -> str:
     for f, value in zip(HEADER_FIELDS + payload.fields, values, strict=True):
         rows += _hex_rows(offset, data[offset : offset + f.size], f"{f.name} = {_value_text(f, value)}")
         offset += f.size
-    return "\n".join(rows + _hex_rows(offset, data[offset:], f"tag = HMAC-SHA256(key, bytes 0-{offset - 1})"))
+    tag = f"tag = HMAC-SHA256(key, {_covered(header[2], offset - 1)})"
+    return "\n".join(rows + _hex_rows(offset, data[offset:], tag))
 
 
 def _cell(text: str) -> str:
     return text.replace("|", "\\|") or "–"
 
 
-def _field_table(fields: tuple[Field, ...], start: int, with_payload_offset: bool) -> list[str]:
+def _field_table(
+    fields: tuple[Field, ...], start: int, with_payload_offset: bool, kind: int = 0
+) -> list[str]:
     head = (
         "| offset | "
         + ("payload offset | " if with_payload_offset else "")
@@ -95,7 +110,8 @@ def _field_table(fields: tuple[Field, ...], start: int, with_payload_offset: boo
         )
         offset += f.size
     tag = f"| {offset} | " + ("– | " if with_payload_offset else "")
-    rows.append(tag + f"{TAG_SIZE} | bytes[32] | `tag` | – | HMAC-SHA256(key, bytes 0 to {offset - 1}) |")
+    covered = _covered(kind, offset - 1).replace("-", " to ")
+    rows.append(tag + f"{TAG_SIZE} | bytes[32] | `tag` | – | HMAC-SHA256(key, {covered}) |")
     return rows
 
 
@@ -122,7 +138,7 @@ def layout_markdown() -> str:
             f"### {p.kind.name} (kind {int(p.kind)}, {sender}): {p.size}-byte payload, {total}-byte datagram",
             "",
         ]
-        rows += [p.doc, ""] + _field_table(p.fields, HEADER_SIZE, True) + [""]
+        rows += [p.doc, ""] + _field_table(p.fields, HEADER_SIZE, True, p.kind) + [""]
     rows += ["### Codes", "", "#### Kind", "", "| code | name | meaning |", "|---:|---|---|"]
     rows += [f"| {int(p.kind)} | `{p.kind.name}` | {_cell(p.doc)} |" for p in PAYLOADS.values()] + [""]
     for codes in (Profile, WelcomeStatus, ServerState, TripReason, AbortReason):

@@ -6,12 +6,20 @@ one REPLY carrying the measured force. ``docs/protocol.md`` describes the bytes
 for an implementer of the other side; its tables come from :func:`stst.realtime.layout_doc.layout_markdown`.
 
 A datagram is a 28-byte header, the payload of its kind (fixed size, see
-:data:`stst.realtime.layout.PAYLOADS`) and a 32-byte HMAC-SHA256 tag over all the bytes before it::
+:data:`stst.realtime.layout.PAYLOADS`) and a 32-byte HMAC-SHA256 tag::
 
     magic b"STST" | version u16 | kind u16 | seq u64 | timestamp f64 | payload length u32
     | payload | tag (32 bytes)
 
 Every f64 lies at an offset that is a multiple of 8 from the start of the datagram.
+
+The tag binds a datagram to its session. HELLO carries a fresh random nonce of
+the client, WELCOME echoes it and adds a fresh one of the server
+(:class:`Session`); the tags of HELLO and WELCOME (:data:`~stst.realtime.layout.OPENING`)
+cover the bytes before the tag, those of every other kind the two nonces followed
+by those bytes. A datagram recorded in one session is therefore unauthentic in
+any other, even under the same key, and a WELCOME that does not echo this
+client's nonce is stale.
 
 :class:`Receiver` is the guard in front of the test loop: it hands on a
 message only when it is well framed, authentic, of this version, of a kind
@@ -20,27 +28,31 @@ are valid (finite floats, known codes). Anything else is dropped and counted
 by reason. The order of the checks:
 
 1. *framing* (``malformed``): length in range, magic, and the header's payload
-   length equal to what the datagram holds; only these are read before the tag,
-   since the tag's position depends on the length;
-2. *tag* (``unauthenticated``): HMAC-SHA256 with the shared key, compared in
-   constant time;
+   length equal to what the datagram holds; only these and the kind (which
+   says whether the nonces are in the tag) are read before the tag, since the
+   tag's position depends on the length;
+2. *tag* (``unauthenticated``): HMAC-SHA256 with the shared key (and the
+   session's nonces), compared in constant time; a kind other than HELLO or
+   WELCOME before the session's nonces are known is unauthenticated too;
 3. *version* (``wrong_version``): checked **after** the tag, so that every
    count but ``malformed`` and ``unauthenticated`` describes a sender holding
    the key: ``wrong_version`` then means "our peer runs another version", never
-   "someone sent us noise"; the header and the trailing tag keep this layout in
-   every version so that the tag can be checked first;
+   "someone sent us noise"; the header, the trailing tag and the tag of HELLO
+   and WELCOME over their own bytes keep this form in every version so that a
+   HELLO or WELCOME of any version can be authenticated and its version read;
 4. *content* (``malformed``): known kind, the kind's payload size, sequence
    number ≥ 1, finite timestamp, valid fields;
 5. *direction* (``unexpected``): a kind this side does not receive (say a
    server's own REPLY reflected back to it);
-6. *sequence* (``replayed``, ``out_of_order``): only a number greater than the
-   newest accepted passes; skipped numbers are counted as ``lost``.
+6. *freshness* (``replayed``, ``out_of_order``): a WELCOME must echo this
+   side's HELLO nonce (else ``replayed``); only a sequence number greater than
+   the newest accepted passes; skipped numbers are counted as ``lost``.
 
 Examples
 --------
 >>> from stst.realtime import FROM_CLIENT, Kind
->>> key = bytes(range(32))
->>> client, server = Sender(key), Receiver(key, kinds=FROM_CLIENT)
+>>> key, session = bytes(range(32)), Session(bytes(16), bytes(range(16)))
+>>> client, server = Sender(key, session), Receiver(key, kinds=FROM_CLIENT, session=session)
 >>> datagram = client.encode(Kind.BYE, {"steps": 3}, timestamp=1.5)
 >>> len(datagram)
 64
@@ -48,6 +60,8 @@ Examples
 Message(kind=<Kind.BYE: 7>, seq=1, timestamp=1.5, fields=ByeFields(steps=3))
 >>> server.accept(datagram) is None, server.last_rejection.reason
 (True, 'replayed')
+>>> Receiver(key, session=Session(bytes(16), bytes(16))).accept(datagram) is None  # another session
+True
 """
 
 from __future__ import annotations
@@ -55,6 +69,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import math
+import secrets
 import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -69,6 +84,7 @@ from stst.realtime.codes import (
     COUNTERS,
     MAGIC,
     MAX_DATAGRAM_BYTES,
+    NONCE_SIZE,
     PROTOCOL_VERSION,
     REPLAY_WINDOW,
     TAG_SIZE,
@@ -78,11 +94,13 @@ from stst.realtime.codes import (
     TripReason,
 )
 from stst.realtime.keys import check_key
-from stst.realtime.layout import HEADER, HEADER_SIZE, PAYLOADS, Payload
+from stst.realtime.layout import HEADER, HEADER_SIZE, OPENING, PAYLOADS, Payload
 
 __all__ = [
     "Message",
     "ProtocolError",
+    "Session",
+    "new_nonce",
     "encode",
     "decode",
     "Sender",
@@ -112,7 +130,9 @@ class Message:
 
     Examples
     --------
-    >>> m = decode(encode(Kind.ABORT, {"reason": 1}, seq=4, key=bytes(16), timestamp=0.0), bytes(16))
+    >>> session = Session(bytes(16), bytes(16))
+    >>> datagram = encode(Kind.ABORT, {"reason": 1}, seq=4, key=bytes(16), timestamp=0.0, session=session)
+    >>> m = decode(datagram, bytes(16), session)
     >>> m.seq, m.fields.reason
     (4, <AbortReason.OPERATOR: 1>)
     """
@@ -126,16 +146,92 @@ class Message:
 class ProtocolError(ValueError):
     """A datagram that is not a valid message; ``reason`` is one of :data:`REJECTIONS`.
 
+    Attributes
+    ----------
+    reason : str
+    detail : str
+    kind : int or None
+        The header's kind code of an authentic datagram of another version (``wrong_version``).
+    version : int or None
+        Its header's version (``wrong_version``): what the peer speaks.
+
     Examples
     --------
     >>> str(ProtocolError("malformed", "bad magic"))
     'malformed: bad magic'
     """
 
-    def __init__(self, reason: str, detail: str):
+    def __init__(self, reason: str, detail: str, kind: int | None = None, version: int | None = None):
         self.reason = reason
         self.detail = detail
+        self.kind = kind
+        self.version = version
         super().__init__(f"{reason}: {detail}")
+
+
+def new_nonce() -> bytes:
+    """A fresh random nonce of :data:`~stst.realtime.codes.NONCE_SIZE` bytes (:func:`secrets.token_bytes`).
+
+    Examples
+    --------
+    >>> len(new_nonce()), new_nonce() != new_nonce()
+    (16, True)
+    """
+    return secrets.token_bytes(NONCE_SIZE)
+
+
+def _nonce(name: str, value: Any) -> bytes:
+    if not isinstance(value, bytes | bytearray) or len(value) != NONCE_SIZE:
+        given = Described(f"{len(value)} bytes") if isinstance(value, bytes | bytearray) else value
+        raise ParameterError(name, f"{NONCE_SIZE} bytes", given)
+    return bytes(value)
+
+
+@dataclass(frozen=True)
+class Session:
+    """The two nonces of a session, HELLO's and WELCOME's: every later datagram's tag covers them.
+
+    Parameters
+    ----------
+    client_nonce : bytes
+        HELLO's ``client_nonce`` (:data:`~stst.realtime.codes.NONCE_SIZE` bytes).
+    server_nonce : bytes
+        WELCOME's ``server_nonce``.
+
+    Examples
+    --------
+    >>> session = Session(bytes(16), bytes(range(16)))
+    >>> session.binding.hex()[28:40]
+    '000000010203'
+    >>> Session(b"short", bytes(16))
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: client_nonce: expected 16 bytes, got 5 bytes
+    """
+
+    client_nonce: bytes
+    server_nonce: bytes
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "client_nonce", _nonce("client_nonce", self.client_nonce))
+        object.__setattr__(self, "server_nonce", _nonce("server_nonce", self.server_nonce))
+
+    @property
+    def binding(self) -> bytes:
+        """What the tag of a datagram of this session covers before the datagram: client nonce ‖ server nonce.
+
+        Examples
+        --------
+        >>> len(Session(bytes(16), bytes(16)).binding)
+        32
+        """
+        return self.client_nonce + self.server_nonce
+
+
+def _session(session: Any) -> Session | None:
+    if session is not None and not isinstance(session, Session):
+        raise ParameterError("session", "a Session (the nonces of HELLO and WELCOME) or None", session)
+    return session
 
 
 def _payload(kind: Any) -> Payload:
@@ -154,12 +250,17 @@ def _values(payload: Payload, fields: Any) -> dict[str, Any]:
     return dict(values)
 
 
-def _tag(key: bytes, body: bytes) -> bytes:
-    return hmac.digest(key, body, hashlib.sha256)
+def _tag(key: bytes, binding: bytes, body: bytes) -> bytes:
+    return hmac.digest(key, binding + body, hashlib.sha256)
 
 
 def encode(
-    kind: Kind | int, fields: Mapping[str, Any] | tuple, seq: int, key: bytes, timestamp: float | None = None
+    kind: Kind | int,
+    fields: Mapping[str, Any] | tuple,
+    seq: int,
+    key: bytes,
+    timestamp: float | None = None,
+    session: Session | None = None,
 ) -> bytes:
     """One datagram: header, payload and tag.
 
@@ -175,6 +276,10 @@ def encode(
         The shared key, at least 16 bytes.
     timestamp : float, optional
         The sender's clock [s]; default :func:`time.monotonic`.
+    session : Session, optional
+        The session's nonces, which the tag covers; required for every kind
+        but HELLO and WELCOME (:data:`~stst.realtime.layout.OPENING`), whose
+        tags cover their own bytes alone (and which ignore it).
 
     Returns
     -------
@@ -184,13 +289,19 @@ def encode(
     ------
     ParameterError
         An unknown kind, missing or extra fields, or a value :func:`decode`
-        would refuse (named ``KIND.field``).
+        would refuse (named ``KIND.field``); a kind other than HELLO or
+        WELCOME without a session.
 
     Examples
     --------
-    >>> datagram = encode(Kind.BYE, {"steps": 10}, seq=1, key=bytes(16), timestamp=0.0)
+    >>> session = Session(bytes(16), bytes(16))
+    >>> datagram = encode(Kind.BYE, {"steps": 10}, seq=1, key=bytes(16), timestamp=0.0, session=session)
     >>> datagram[:4], len(datagram)
     (b'STST', 64)
+    >>> encode(Kind.BYE, {"steps": 10}, seq=1, key=bytes(16))
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: session: expected the session's nonces (a Session) to tag BYE with: only HELLO and WELCOME are tagged without them, got None
     >>> encode(Kind.TARGET, {"step": 0, "d_m": float("nan"), "v_m_s": 0.0, "a_m_s2": 0.0,
     ...     "d_next_m": 0.0, "a_prev_m_s2": 0.0, "flags": 0}, seq=1, key=bytes(16))
     Traceback (most recent call last):
@@ -209,9 +320,17 @@ def encode(
     if not isinstance(stamp, Real) or isinstance(stamp, bool) or not math.isfinite(stamp):
         raise ParameterError("timestamp", "a finite number [s]", stamp)
     key = check_key("key", key)
+    session = _session(session)
+    if payload.kind in OPENING:
+        binding = b""
+    elif session is None:
+        expected = f"the session's nonces (a Session) to tag {payload.kind.name} with: only HELLO and WELCOME are tagged without them"
+        raise ParameterError("session", expected, None)
+    else:
+        binding = session.binding
     header = HEADER.pack(MAGIC, PROTOCOL_VERSION, payload.kind, int(seq), float(stamp), payload.size)
     body = header + payload.layout.pack(*(f.convert(values[f.name]) for f in payload.fields))
-    return body + _tag(key, body)
+    return body + _tag(key, binding, body)
 
 
 def _framed(data: bytes) -> tuple:
@@ -226,14 +345,16 @@ def _framed(data: bytes) -> tuple:
     return header
 
 
-def decode(datagram: bytes | bytearray | memoryview, key: bytes) -> Message:
-    """The message in ``datagram``, checked in the order of the module docstring (no sequence check).
+def decode(datagram: bytes | bytearray | memoryview, key: bytes, session: Session | None = None) -> Message:
+    """The message in ``datagram``, checked in the order of the module docstring (no freshness check).
 
     Parameters
     ----------
     datagram : bytes-like
     key : bytes
         The shared key.
+    session : Session, optional
+        The session's nonces; without them only HELLO and WELCOME can be authenticated.
 
     Returns
     -------
@@ -246,23 +367,38 @@ def decode(datagram: bytes | bytearray | memoryview, key: bytes) -> Message:
 
     Examples
     --------
-    >>> key = bytes(16)
-    >>> datagram = encode(Kind.ABORT, {"reason": 2}, seq=9, key=key, timestamp=3.0)
-    >>> decode(datagram, key).fields
+    >>> key, session = bytes(16), Session(bytes(16), bytes(16))
+    >>> datagram = encode(Kind.ABORT, {"reason": 2}, seq=9, key=key, timestamp=3.0, session=session)
+    >>> decode(datagram, key, session).fields
     AbortFields(reason=<AbortReason.DIVERGED: 2>)
-    >>> decode(datagram, bytes(range(16)))
+    >>> decode(datagram, bytes(range(16)), session)
     Traceback (most recent call last):
     ...
     stst.realtime.protocol.ProtocolError: unauthenticated: tag mismatch
+    >>> decode(datagram, key)
+    Traceback (most recent call last):
+    ...
+    stst.realtime.protocol.ProtocolError: unauthenticated: kind 5 outside a session (no nonces to check its tag with)
     """
     key = check_key("key", key)
+    session = _session(session)
     data = bytes(memoryview(datagram))
-    # Before the tag is checked nothing is trusted: only the framing that locates the tag is read.
+    # Before the tag is checked nothing is trusted: only the framing that locates the tag is read,
+    # and the kind, which says whether the session's nonces are under the tag.
     _, version, code, seq, timestamp, length = _framed(data)
-    if not hmac.compare_digest(_tag(key, data[:-TAG_SIZE]), data[-TAG_SIZE:]):
+    if code in OPENING:
+        binding = b""
+    elif session is None:
+        raise ProtocolError(
+            "unauthenticated", f"kind {code} outside a session (no nonces to check its tag with)"
+        )
+    else:
+        binding = session.binding
+    if not hmac.compare_digest(_tag(key, binding, data[:-TAG_SIZE]), data[-TAG_SIZE:]):
         raise ProtocolError("unauthenticated", "tag mismatch")
     if version != PROTOCOL_VERSION:
-        raise ProtocolError("wrong_version", f"version {version}, this side speaks {PROTOCOL_VERSION}")
+        detail = f"version {version}, this side speaks {PROTOCOL_VERSION}"
+        raise ProtocolError("wrong_version", detail, kind=code, version=version)
     if code not in PAYLOADS:
         raise ProtocolError("malformed", f"unknown kind {code}")
     payload = PAYLOADS[code]
@@ -290,18 +426,37 @@ class Sender:
     ----------
     key : bytes
         The shared key, at least 16 bytes.
+    session : Session, optional
+        The session's nonces, for every kind but HELLO and WELCOME; set
+        :attr:`session` once WELCOME has told them.
 
     Examples
     --------
-    >>> sender = Sender(bytes(16))
+    >>> sender = Sender(bytes(16), Session(bytes(16), bytes(16)))
     >>> first = sender.encode(Kind.BYE, {"steps": 0})
     >>> sender.next_seq
     2
     """
 
-    def __init__(self, key: bytes):
+    def __init__(self, key: bytes, session: Session | None = None):
         self._key = check_key("key", key)
         self._seq = 1
+        self.session = session
+
+    @property
+    def session(self) -> Session | None:
+        """The session's nonces the tags cover (None before WELCOME).
+
+        Examples
+        --------
+        >>> Sender(bytes(16)).session is None
+        True
+        """
+        return self._session
+
+    @session.setter
+    def session(self, session: Session | None) -> None:
+        self._session = _session(session)
 
     @property
     def next_seq(self) -> int:
@@ -321,10 +476,11 @@ class Sender:
 
         Examples
         --------
-        >>> decode(Sender(bytes(16)).encode(Kind.BYE, {"steps": 5}), bytes(16)).seq
+        >>> session = Session(bytes(16), bytes(16))
+        >>> decode(Sender(bytes(16), session).encode(Kind.BYE, {"steps": 5}), bytes(16), session).seq
         1
         """
-        datagram = encode(kind, fields, self._seq, self._key, timestamp)
+        datagram = encode(kind, fields, self._seq, self._key, timestamp, self._session)
         self._seq += 1
         return datagram
 
@@ -340,6 +496,12 @@ class Receiver:
         The kinds this side receives (:data:`FROM_CLIENT` on the server,
         :data:`FROM_SERVER` on the client); others are ``unexpected``.
         Default: all.
+    session : Session, optional
+        The session's nonces (:attr:`session`); until they are known only HELLO
+        and WELCOME can be authenticated, every other kind is ``unauthenticated``.
+    nonce : bytes, optional
+        A client's own HELLO nonce: a WELCOME that does not echo it answers
+        another HELLO and is ``replayed``. None (a server's receiver) checks no echo.
 
     Attributes
     ----------
@@ -349,8 +511,8 @@ class Receiver:
     Examples
     --------
     >>> from stst.realtime import FROM_CLIENT, Kind
-    >>> key = bytes(16)
-    >>> client, server = Sender(key), Receiver(key, kinds=FROM_CLIENT)
+    >>> key, session = bytes(16), Session(bytes(16), bytes(16))
+    >>> client, server = Sender(key, session), Receiver(key, kinds=FROM_CLIENT, session=session)
     >>> first, second = (client.encode(Kind.BYE, {"steps": 0}) for _ in range(2))
     >>> server.accept(second).seq, server.accept(first), server.last_rejection.reason
     (2, None, 'out_of_order')
@@ -358,13 +520,36 @@ class Receiver:
     (1, 1)
     """
 
-    def __init__(self, key: bytes, kinds: Iterable[Kind] = tuple(Kind)):
+    def __init__(
+        self,
+        key: bytes,
+        kinds: Iterable[Kind] = tuple(Kind),
+        session: Session | None = None,
+        nonce: bytes | None = None,
+    ):
         self._key = check_key("key", key)
         self._kinds = frozenset(_payload(k).kind for k in kinds)
+        self.session = session
+        self._nonce = None if nonce is None else _nonce("nonce", nonce)
         self._counts = dict.fromkeys(COUNTERS, 0)
         self._newest = 0
         self._seen = 0  # bit k set: sequence number newest - k was accepted
         self.last_rejection: ProtocolError | None = None
+
+    @property
+    def session(self) -> Session | None:
+        """The session's nonces the tags are checked with (None before WELCOME).
+
+        Examples
+        --------
+        >>> Receiver(bytes(16)).session is None
+        True
+        """
+        return self._session
+
+    @session.setter
+    def session(self, session: Session | None) -> None:
+        self._session = _session(session)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -401,8 +586,8 @@ class Receiver:
         (True, 'malformed')
         """
         try:
-            message = decode(datagram, self._key)
-            self._check_order(message)
+            message = decode(datagram, self._key, self._session)
+            self._check_fresh(message)
         except ProtocolError as error:
             self._counts[error.reason] += 1
             self.last_rejection = error
@@ -413,9 +598,14 @@ class Receiver:
         self._counts["accepted"] += 1
         return message
 
-    def _check_order(self, message: Message) -> None:
+    def _check_fresh(self, message: Message) -> None:
         if message.kind not in self._kinds:
             raise ProtocolError("unexpected", f"{message.kind.name}, which this side does not receive")
+        if message.kind is Kind.WELCOME and self._nonce is not None:
+            if not hmac.compare_digest(message.fields.client_nonce, self._nonce):
+                raise ProtocolError(
+                    "replayed", "a WELCOME that answers another HELLO (not this client's nonce)"
+                )
         if message.seq > self._newest:
             return
         back = self._newest - message.seq

@@ -4,11 +4,18 @@ The server owns the table, its controller and the specimen of a test
 configuration (the objects :class:`~stst.hybrid.HybridTest` gets) and runs one
 session of the protocol of ``docs/protocol.md`` with one client:
 
-1. it waits for a HELLO and answers WELCOME: accepted, or refused with the
-   reason when the client runs another test (Δt or fs not the server's:
+1. it waits for a HELLO and answers WELCOME: accepted, with a fresh nonce of
+   its own and the force measured at t_0 (the table at rest), or refused with
+   the reason when the client runs another test (Δt or fs not the server's:
    ``RATE_MISMATCH``; another profile: ``PROFILE_UNSUPPORTED``; another
-   configuration file or number of steps: ``CONFIG_MISMATCH``; a second
-   client: ``BUSY``);
+   configuration file or number of steps: ``CONFIG_MISMATCH``; another
+   protocol version: ``VERSION_MISMATCH``; a second client: ``BUSY``). An
+   accepted HELLO is an *offer*: the session is the first whose datagram comes
+   tagged with both nonces (:class:`~stst.realtime.protocol.Session`), and only
+   then does the server connect its socket to that client. A HELLO replayed
+   from a recording gets an offer its sender cannot use (it does not hold the
+   key to tag under the new nonce), so it can neither run the table nor keep
+   the real client out;
 2. for the TARGET of step i it computes the step's commands itself (profile,
    ground motion, lead, latency: :class:`~stst.realtime.tableside.TableSide`,
    the table half of the offline loop), commands the table sample by sample
@@ -73,21 +80,26 @@ import select
 import socket
 import time
 from collections import deque
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from stst.errors import Described, ParameterError, check_nonnegative, check_positive
 from stst.realtime import (
+    COUNTERS,
     FROM_CLIENT,
+    NONCE_SIZE,
     Kind,
     Receiver,
     Sender,
     ServerState,
+    Session,
     TripReason,
     WelcomeStatus,
     check_key,
     config_digest,
+    new_nonce,
     profile_code,
     step_targets,
     trip_reason,
@@ -108,7 +120,7 @@ from stst.realtime.link import (
 from stst.realtime.runlog import LogGroup, RunLog
 from stst.realtime.tableside import SAMPLE_COLUMNS, TableSide
 
-__all__ = ["TableServer", "STEP_COLUMNS", "default_watchdog_s"]
+__all__ = ["TableServer", "STEP_COLUMNS", "MAX_PEERS", "default_watchdog_s"]
 
 STEP_COLUMNS = {
     "d_m": "m",
@@ -126,7 +138,11 @@ replied, how late the TARGET arrived after its step's start on the server's cloc
 the time from its arrival to the REPLY (``server_s``), the latest call of the step after its
 deadline and the state after the step."""
 
-_MAX_PEERS = 16  # senders with a receiver of their own; the others share one
+MAX_PEERS = 16
+"""Senders the server keeps a receiver (and an offer, after an accepted HELLO) for; a new sender
+beyond these takes the place of the one heard from longest ago, whose counts go to the totals of
+``counters_other`` (a flood from many ports cannot grow the server's memory)."""
+_NO_NONCE = bytes(NONCE_SIZE)  # WELCOME's nonces when it refuses
 _ABORT_POLL_S = 0.05  # with a monitor: how often the waits look at its abort [s]
 RECEIVE_BUFFER_BYTES = 1 << 20
 """The session socket's receive buffer (SO_RCVBUF) [bytes]: some 1,000 datagrams of up to 1 KiB
@@ -136,6 +152,15 @@ PENDING_MESSAGES = 64
 """Accepted messages of the client read while the server waits between samples, kept for the loop
 (an honest client has one TARGET in flight; more than this many are dropped, and the lost TARGET
 trips STEP_ORDER as any lost TARGET does)."""
+
+
+@dataclass
+class _Peer:
+    """One sender's address, the guard of its datagrams and the numbering of the server's answers to it."""
+
+    address: tuple
+    receiver: Receiver
+    sender: Sender
 
 
 def default_watchdog_s(dt: float) -> float:
@@ -243,9 +268,13 @@ class TableServer:
         except BaseException:
             self.sock.close()
             raise
-        self._sender = Sender(self._key)
-        self._receivers: dict = {}
-        self._peer = None
+        self._peers: dict = {}  # address -> _Peer, the one heard from longest ago first
+        self._forgotten = dict.fromkeys(COUNTERS, 0)  # the counts of the peers that made room
+        self._peer = None  # the session's client: its address, once its first session datagram came
+        self._client: _Peer | None = None
+        self._refused: list[dict] = []
+        self._force0 = 0.0
+        self._start_rows: list = []
         self.state = ServerState.IDLE
         self.status = "no session"
         self.trip: dict | None = None
@@ -272,6 +301,11 @@ class TableServer:
         """Where the server listens, ``udp://HOST:PORT``."""
         return format_address(self.sock.getsockname())
 
+    @property
+    def tracked_senders(self) -> int:
+        """How many senders the server keeps a receiver for now: at most :data:`MAX_PEERS`."""
+        return len(self._peers)
+
     def close(self) -> None:
         """Close the socket (and the log, if :meth:`serve` did not)."""
         if self._log is not None and not self._log.closed:
@@ -288,8 +322,10 @@ class TableServer:
         """
         collecting = gc.isenabled()
         try:
+            self._start_rows = self.side.start()  # the table at rest: WELCOME tells its force at t_0
+            self._force0 = float(self.side.sample.force)
             try:
-                self._await_hello()
+                self._await_session()
             except KeyboardInterrupt:
                 return self.summary()
             if self._peer is None:  # the monitor's abort before any client came
@@ -317,17 +353,14 @@ class TableServer:
         non-finite measurement or force, no envelope to trip) or ``'no session'``.
         ``counters`` are the session client's :class:`~stst.realtime.Receiver`
         counts, ``counters_other`` those of every other sender together.
+        ``hellos_refused`` lists the first :data:`MAX_PEERS` HELLOs refused
+        (``client``, ``status`` and, for ``VERSION_MISMATCH``, the client's ``version``).
         ``max_command_step_m`` is the largest change of the commanded
         displacement between two samples [m], from the table's start on (the
         first command's step included). ``pending_dropped`` counts the
         client's accepted messages read during a step beyond :data:`PENDING_MESSAGES`.
         """
-        own = self._receivers.get(self._peer)
-        other = {}
-        for peer, receiver in self._receivers.items():
-            if peer != self._peer:
-                for name, count in receiver.counts.items():
-                    other[name] = other.get(name, 0) + count
+        own, other = self.counters()
         lateness = np.asarray(self._lateness)
         late = int(np.sum(lateness > self._period_ns * 1e-9))
         return {
@@ -338,8 +371,9 @@ class TableServer:
             "steps_done": self.steps_done,
             "samples": self.side.calls,
             "client": None if self._peer is None else format_address(self._peer),
-            "counters": None if own is None else own.counts,
+            "counters": own,
             "counters_other": other,
+            "hellos_refused": list(self._refused),
             "watchdog_s": self.watchdog_s,
             "force_limit_n": self.force_limit_n,
             "late_samples": late,
@@ -351,19 +385,33 @@ class TableServer:
             "peak_table_displacement_m": self._peak_d,
         }
 
+    def counters(self) -> tuple[dict | None, dict]:
+        """The session client's receiver counts (None before the session) and every other sender's together.
+
+        Keys :data:`~stst.realtime.codes.COUNTERS`; the others' include those of the senders whose
+        receivers made room for newer ones (:data:`MAX_PEERS`).
+        """
+        other = dict(self._forgotten)
+        for peer in list(self._peers.values()):
+            if peer is not self._client:
+                for name, count in peer.receiver.counts.items():
+                    other[name] += count
+        return (None if self._client is None else self._client.receiver.counts), other
+
     # -- the session ---------------------------------------------------------------------------
 
-    def _await_hello(self) -> None:
+    def _await_session(self) -> None:
+        """Answer HELLOs until a client's first datagram tagged with its session's nonces comes (or the monitor's abort)."""
         monitor = self.monitor
         while self._peer is None:
             if monitor is not None and monitor.abort_text is not None:
                 return
             got = self._next(None if monitor is None else _ABORT_POLL_S)
-            if got is not None and got[0].kind is Kind.HELLO:
-                self._hello(*got)
+            if got is not None:
+                self._pending.appendleft(got)  # the session's first message, for the loop
 
     def _run(self) -> None:
-        rows = self.side.start()
+        rows = self._start_rows
         self._last_d = self.side.last_command[0]  # the table's start: the first command step counts too
         self._emit(rows)
         last_target = None
@@ -391,7 +439,7 @@ class TableServer:
                     waited = waited_ns / 1e9
                     self._trip(TripReason.WATCHDOG, waited, f"no valid TARGET for {waited:.3f} s")
                     break
-                message, received, sender = got
+                message, received = got
                 if message.kind is Kind.TARGET:
                     step = message.fields.step
                     if step != self.steps_done:
@@ -420,8 +468,6 @@ class TableServer:
                     else:
                         self.status = "ok"
                         break
-                elif message.kind is Kind.HELLO and self.steps_done == 0:
-                    self._hello(message, received, sender)
         except KeyboardInterrupt:
             self._trip(TripReason.OPERATOR, 0.0, "stopped at the server (Ctrl-C)")
         if self.trip is not None:
@@ -432,21 +478,46 @@ class TableServer:
             self._linger()
         self._send(Kind.BYE, {"steps": self.steps_done})
 
-    def _hello(self, message, received: int, sender) -> None:
-        status = self._welcome_status(message.fields)
+    def _hello(self, message, sender, peer: _Peer) -> None:
+        """Answer a HELLO: an offer of a session (the same one again for a retried HELLO), or the refusal."""
+        hello = message.fields
+        status = self._welcome_status(hello)
         if self._peer is not None and sender != self._peer:
             status = WelcomeStatus.BUSY
-        self._send(
-            Kind.WELCOME,
-            {"status": status, "fs_hz": self.hybrid.fs, "dt_s": self.hybrid.dt, "config_digest": self.digest},
-            sender,
-        )
-        if status is WelcomeStatus.ACCEPTED and self._peer is None:
-            self._peer, self.state = sender, ServerState.READY
-            # from now on the kernel queues the client's datagrams only: no other local process can
-            # fill the session's receive buffer, or have a datagram of its own read
-            self.sock.connect(sender)
-            self._connected = True
+        offer = peer.sender.session
+        if status is WelcomeStatus.ACCEPTED and (offer is None or offer.client_nonce != hello.client_nonce):
+            if sender == self._peer:  # the session's client, with another nonce: another client at its port
+                status = WelcomeStatus.BUSY
+            else:  # a new offer; a retried HELLO (its WELCOME lost) gets the same one again
+                offer = Session(hello.client_nonce, new_nonce())
+                peer.sender.session = peer.receiver.session = offer
+                self.state = ServerState.READY
+        if status is not WelcomeStatus.ACCEPTED:
+            self._refuse(sender, peer, status, hello.client_nonce)
+            return
+        fields = self._welcome(status, hello.client_nonce) | {
+            "server_nonce": offer.server_nonce,
+            "force_n": self._force0,
+        }
+        self._send(Kind.WELCOME, fields, peer)
+
+    def _welcome(self, status: WelcomeStatus, client_nonce: bytes) -> dict:
+        return {
+            "status": status,
+            "fs_hz": self.hybrid.fs,
+            "dt_s": self.hybrid.dt,
+            "config_digest": self.digest,
+            "client_nonce": client_nonce,
+            "server_nonce": _NO_NONCE,
+            "force_n": 0.0,
+        }
+
+    def _refuse(self, sender, peer: _Peer, status: WelcomeStatus, client_nonce: bytes, version=None) -> None:
+        """Answer a HELLO with a refusal, noted in the summary (the first :data:`MAX_PEERS`)."""
+        self._send(Kind.WELCOME, self._welcome(status, client_nonce), peer)
+        if len(self._refused) < MAX_PEERS:
+            refusal = {"client": format_address(sender), "status": status.name}
+            self._refused.append(refusal if version is None else refusal | {"version": version})
 
     def _welcome_status(self, hello) -> WelcomeStatus:
         dt, fs = self.hybrid.dt, self.hybrid.fs
@@ -461,6 +532,8 @@ class TableServer:
             return WelcomeStatus.PROFILE_UNSUPPORTED
         if hello.config_digest != self.digest or hello.steps != self.steps:
             return WelcomeStatus.CONFIG_MISMATCH
+        if not math.isfinite(self._force0):  # the specimen's force at rest is no number
+            return WelcomeStatus.NOT_READY
         return WelcomeStatus.ACCEPTED
 
     def _step(self, i: int, message, received: int) -> None:
@@ -556,7 +629,7 @@ class TableServer:
         came = False
         while (got := self._next(timeout_s)) is not None:
             came, timeout_s = True, 0.0
-            message, received, _ = got
+            message, received = got
             if message.kind is Kind.TARGET:
                 self._reply(message.fields.step, received)
             elif message.kind is Kind.BYE:
@@ -590,19 +663,35 @@ class TableServer:
                 self.dropped_pending += 1
 
     def _accepted(self, data: bytes, sender, received: int):
-        """(message, received, sender) of a datagram the session takes, or None (counted, or answered BUSY)."""
-        message = self._receiver(sender).accept(data)
+        """(message, received) of a datagram of the session, or None (counted; a HELLO is answered here).
+
+        The first datagram that comes tagged with an offer's nonces opens the session: the server
+        connects its socket to that client, and from then on the kernel queues no other sender's
+        datagram for it.
+        """
+        peer = self._peer_of(sender)
+        message = peer.receiver.accept(data)
         if message is None:
+            rejection = peer.receiver.last_rejection
+            if rejection.reason == "wrong_version" and rejection.kind == Kind.HELLO and self._open():
+                self._refuse(sender, peer, WelcomeStatus.VERSION_MISMATCH, _NO_NONCE, rejection.version)
             return None
-        if sender == self._peer or message.kind is Kind.HELLO:
-            if message.kind is Kind.HELLO and self._peer is not None and sender != self._peer:
-                self._hello(message, received, sender)  # answered BUSY
-                return None
-            return message, received, sender
-        return None
+        if message.kind is Kind.HELLO:
+            if self._open():
+                self._hello(message, sender, peer)
+            return None
+        if self._peer is None:  # authentic under an offer's nonces: this client's session
+            self._peer, self._client = sender, peer
+            self.sock.connect(sender)
+            self._connected = True
+        return (message, received) if sender == self._peer else None
+
+    def _open(self) -> bool:
+        """Whether HELLOs are answered: until the session's first step runs."""
+        return self.state in (ServerState.IDLE, ServerState.READY) and self.trip is None
 
     def _next(self, timeout_s: float | None):
-        """The next accepted message from the session's client (or any HELLO): (message, received, sender)."""
+        """The next accepted message of the session's client, as (message, received); None after ``timeout_s``."""
         if self._pending:
             return self._pending.popleft()
         deadline = None if timeout_s is None else time.perf_counter_ns() + int(max(0.0, timeout_s) * 1e9)
@@ -618,12 +707,17 @@ class TableServer:
             if taken is not None:
                 return taken
 
-    def _receiver(self, sender) -> Receiver:
-        if sender not in self._receivers and len(self._receivers) >= _MAX_PEERS:
-            sender = "others"
-        if sender not in self._receivers:
-            self._receivers[sender] = Receiver(self._key, kinds=FROM_CLIENT)
-        return self._receivers[sender]
+    def _peer_of(self, sender) -> _Peer:
+        """The sender's receiver and sender, made on its first datagram (the longest silent one makes room)."""
+        peer = self._peers.pop(sender, None)
+        if peer is None:
+            if len(self._peers) >= MAX_PEERS:
+                oldest = next(a for a, p in self._peers.items() if p is not self._client)
+                for name, count in self._peers.pop(oldest).receiver.counts.items():
+                    self._forgotten[name] += count
+            peer = _Peer(sender, Receiver(self._key, kinds=FROM_CLIENT), Sender(self._key))
+        self._peers[sender] = peer  # the newest heard from last
+        return peer
 
     def _reply(self, step: int, received: int) -> float:
         sample = self.side.sample
@@ -646,15 +740,17 @@ class TableServer:
         )
         return force
 
-    def _send(self, kind: Kind, fields: dict, to=None) -> None:
-        to = self._peer if to is None else to
-        if to is None:
+    def _send(self, kind: Kind, fields: dict, peer: _Peer | None = None) -> None:
+        """Send to ``peer`` (by default the session's client); once connected, to the client only."""
+        peer = self._client if peer is None else peer
+        if peer is None or (self._connected and peer is not self._client):
             return
         try:
-            if self._connected and to == self._peer:
-                self.sock.send(self._sender.encode(kind, fields))
-            elif not self._connected:
-                self.sock.sendto(self._sender.encode(kind, fields), to)
+            datagram = peer.sender.encode(kind, fields)
+            if self._connected:
+                self.sock.send(datagram)
+            else:
+                self.sock.sendto(datagram, peer.address)
         except OSError:  # the client's host unreachable: the watchdog decides, not the socket
             pass
 
