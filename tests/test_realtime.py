@@ -199,6 +199,11 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
     runs = _runs(missed)
     assert np.all(runs[:-1] < abort_after)  # else the client had stopped there
     gave_up = runs[-1] >= abort_after
+    server_trip = server.summary["trip"]
+    refused = server_trip is not None and server_trip["reason"] in (
+        "TARGET_OUT_OF_RANGE",
+        "TARGET_DISCONTINUOUS",
+    )
     if counters["lost"]:  # the machine was too busy for the server, whose socket overflowed with waiting
         # TARGETs: documented, the next TARGET that came trips STEP_ORDER (never guessed), then the ramp
         trip, ran = server.summary["trip"], server.summary["steps_done"]
@@ -213,6 +218,13 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
         assert summary["trip"]["by"] == "client" and summary["steps_done"] == sent - 1
         assert server.summary["status"] == "aborted" and trip["reason"] == "ABORT"
         assert trip["value"] == float(AbortReason.REPLY_TIMEOUT) and ran == sent  # every TARGET ran
+        _ramp_checks(table.groups["fast"])
+    elif refused:  # the policy's forces after misses led to a step the envelope refuses: documented, the
+        # server refuses it before any of its samples is commanded and ramps to rest; the offline loop fed
+        # the same forces refuses the same step (the replay below)
+        trip, ran = server.summary["trip"], server.summary["steps_done"]
+        assert summary["status"] == "aborted" and summary["trip"]["reason"] == trip["reason"]
+        assert missed[:ran].any() and ran == sent - 1  # the offline loop itself stays inside the envelope
         _ramp_checks(table.groups["fast"])
     else:  # every TARGET reached the server, in order: the whole test ran
         assert summary["status"] == "ok" and summary["steps_done"] == sent == steps, summary["trip"]
@@ -245,7 +257,12 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
 
     # the whole run is the offline loop's with the policy's force after each miss, every bit
     replay, fed = _offline(config, np.concatenate([missed, np.zeros(steps - sent, bool)]), policy)
-    assert replay.summary["status"] == "ok"
+    if refused:  # the same step refused, for the same reason, at the same time
+        abort = replay.summary["abort"]
+        assert replay.summary["status"] == "aborted" and abort["limit"] == server_trip["reason"].lower()
+        assert abort["time_s"] == server_trip["time_s"]
+    else:
+        assert replay.summary["status"] == "ok"
     fed = fed[:done]
     assert np.array_equal(slow["interface_force"], fed)
     assert np.array_equal(own.groups["slow"]["interface_force"].to_numpy(), fed)
