@@ -392,6 +392,14 @@ class AdaptiveTimeSeries:
         self.coefficients = np.clip(fit, self.bounds[:, 0], self.bounds[:, 1])
         self._a = self.coefficients.tolist()
 
+    @property
+    def coefficient_list(self) -> list[float]:
+        """The current a0, a1, a2 (:attr:`coefficients`) as a list of Python floats, the one :meth:`step` uses.
+
+        The block's own list, not a copy (a follower reads it per sample): do not modify it.
+        """
+        return self._a
+
     def channel(self) -> _Follower:
         """``a0 x + a1 ẋ + a2 ẍ`` with this block's current coefficients, for another signal ``x``.
 
@@ -423,7 +431,7 @@ class _Follower:
         """The operator's output for this sample's ``x``."""
         x1, x2 = self._past
         self._past = [float(x), x1]
-        return _combination(self.block._a, x, x1, x2, self.block.dt)
+        return _combination(self.block.coefficient_list, x, x1, x2, self.block.dt)
 
 
 class CommandCompensation:

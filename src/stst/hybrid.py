@@ -67,11 +67,11 @@ from stst.kernels import ENGINES
 from stst.loop import CommandStream, Sample, TableLoop
 from stst.motions import GroundKinematics
 from stst.opensees_ns import OpenSeesSubstructure
+from stst.payload import check_carried_mass, check_payload
 from stst.profiles import PROFILES, samples_per_step
 from stst.results import Result, SignalGroup, kinematic_signals
 from stst.specimens import Specimen
 from stst.structure import Structure
-from stst.table import check_carried_mass, check_payload
 from stst.transfer import transfer_system
 
 __all__ = ["COMPENSATIONS", "HybridTest"]

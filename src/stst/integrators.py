@@ -65,12 +65,14 @@ from stst.errors import (
     check_finite_array,
     check_positive,
 )
+from stst.forms import CDMForm
 from stst.structure import Structure, modes
 
 __all__ = [
     "StepTargets",
     "CentralDifference",
     "Response",
+    "cdm_matrices",
     "cdm_coefficients",
     "cdm_step",
     "cdm_start",
@@ -279,8 +281,33 @@ class SparseInverse:
         return self._lu.solve(np.asarray(r, dtype=float))
 
 
-def _cdm_matrices(M: object, C: object, K: object, dt: float) -> tuple:
-    """A = M/Δt² + C/(2Δt), B = K − 2M/Δt², D = M/Δt² − C/(2Δt); CSR arrays when any input is sparse."""
+def cdm_matrices(M: object, C: object, K: object, dt: float) -> tuple:
+    """A = M/Δt² + C/(2Δt), B = K − 2M/Δt², D = M/Δt² − C/(2Δt); CSR arrays when any input is sparse.
+
+    The matrices of the CDM step before A is inverted or factorised
+    (:func:`cdm_coefficients`).
+
+    Parameters
+    ----------
+    M, C, K : numpy.ndarray or scipy.sparse matrix, shape (n, n)
+    dt : float
+
+    Returns
+    -------
+    tuple
+        ``(A, B, D)``: dense arrays, or ``scipy.sparse.csr_array`` when any of
+        M, C, K is sparse.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A, B, D = cdm_matrices(np.eye(1), np.eye(1), 4 * np.eye(1), 0.5)
+    >>> float(A[0, 0]), float(B[0, 0]), float(D[0, 0])
+    (5.0, -4.0, 3.0)
+    >>> import scipy.sparse
+    >>> type(cdm_matrices(scipy.sparse.eye(2), np.zeros((2, 2)), np.eye(2), 0.5)[0]).__name__
+    'csr_array'
+    """
     if any(scipy.sparse.issparse(x) for x in (M, C, K)):
         M, C, K = (scipy.sparse.csr_array(x, dtype=float) for x in (M, C, K))
         return (
@@ -315,7 +342,7 @@ def cdm_coefficients(M: np.ndarray, C: np.ndarray, K: np.ndarray, dt: float) -> 
     >>> float(A_inv[0, 0]), float(B[0, 0]), float(D[0, 0])
     (0.25, -4.0, 4.0)
     """
-    A, B, D = _cdm_matrices(M, C, K, dt)
+    A, B, D = cdm_matrices(M, C, K, dt)
     if scipy.sparse.issparse(A):
         return SparseInverse(A), B, D
     return np.linalg.inv(A), B, D
@@ -478,6 +505,18 @@ class CentralDifference:
 
     def _force(self, ag: float, fe: float) -> np.ndarray:
         return -self._Mi * ag - self._e * fe
+
+    def integrator_form(self) -> CDMForm:
+        """The step's matrices, as the compiled loop steps them (:class:`~stst.forms.CDMForm`).
+
+        Examples
+        --------
+        >>> from stst.structure import paper_frame
+        >>> form = CentralDifference(paper_frame(), dt=1 / 256).integrator_form()
+        >>> form.interface.tolist()   # the interface at the top storey's DOF
+        [0.0, 0.0, 1.0]
+        """
+        return CDMForm(self._A_inv, self._B, self._D, self._Mi, self._e)
 
     def reset(self, d0: object = None, v0: object = None) -> None:
         """Restart at t_0 from ``d0``, ``v0`` (relative, zero by default).

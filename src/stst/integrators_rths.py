@@ -206,7 +206,37 @@ class _SingleStep:
         self._i += 1
         return targets
 
-    def _trapezoidal_correct(self, force: np.ndarray) -> None:
+    def free_step(
+        self, d: np.ndarray, v: np.ndarray, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Z_{i+1} of one step without load from Z_i = (``d``, ``v``, ``a``), for :func:`amplification_matrix`.
+
+        The loads F_i and F_{i+1} are zero; the step index does not move. The
+        integrator is left in the state Z_{i+1}: :meth:`reset` it before
+        :meth:`step`.
+
+        Parameters
+        ----------
+        d, v, a : numpy.ndarray, shape (n,)
+            Z_i: displacement [m], velocity [m/s], acceleration [m/s²].
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (d_{i+1}, v_{i+1}, a_{i+1}).
+        """
+        n = self.structure.n_dof
+        self.d, self.v, self.a = d, v, a
+        self._F = np.zeros(n)
+        self._predict()
+        self._correct(np.zeros(n))
+        return self.d, self.v, self.a
+
+
+class _TrapezoidalStep(_SingleStep):
+    """A single-step method whose correction is the trapezoidal rule's; subclasses give ``_predict`` and ``_Mc_inv``."""
+
+    def _correct(self, force: np.ndarray) -> None:
         """(M + ½ΔtC) a_{i+1} = F_{i+1} − K d_{i+1} − C(v_i + ½Δt a_i), v_{i+1} = v_i + ½Δt(a_i + a_{i+1})."""
         dt = self.dt
         a = self._Mc_inv @ (force - self._K @ self._d_next - self._C @ (self.v + 0.5 * dt * self.a))
@@ -214,7 +244,7 @@ class _SingleStep:
         self.d, self.a = self._d_next, a
 
 
-class ExplicitNewmark(_SingleStep):
+class ExplicitNewmark(_TrapezoidalStep):
     """Explicit Newmark method (γ = ½, β = 0): d_{i+1} = d_i + Δt v_i + ½Δt² a_i.
 
     Conditionally stable, ωΔt ≤ 2 (undamped); its displacements are those of
@@ -250,10 +280,8 @@ class ExplicitNewmark(_SingleStep):
         self._d_next = self.d + self.dt * self.v + 0.5 * self.dt**2 * self.a
         return self._d_next
 
-    _correct = _SingleStep._trapezoidal_correct
 
-
-class Chang(_SingleStep):
+class Chang(_TrapezoidalStep):
     """Chang's explicit method (Chang 2002, J. Eng. Mech. 128(9), 935–947).
 
     d_{i+1} = d_i + Δt β₁ v_i + Δt² β₂ a_i with β₁ = D⁻¹(M + ½ΔtC),
@@ -283,8 +311,6 @@ class Chang(_SingleStep):
         dt = self.dt
         self._d_next = self.d + self._D_inv @ (dt * (self._Mc @ self.v) + 0.5 * dt**2 * (self._M @ self.a))
         return self._d_next
-
-    _correct = _SingleStep._trapezoidal_correct
 
 
 class ChenRicles(_SingleStep):
@@ -453,6 +479,28 @@ class NewmarkAverage(_SingleStep):
     def _correct(self, force: np.ndarray) -> None:
         self.d, self.v, self.a = self._d_next, self._v_next, self._a_next
 
+    def free_step(
+        self, d: np.ndarray, v: np.ndarray, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Z_{i+1} of one step without load from Z_i = (``d``, ``v``, ``a``), for :func:`amplification_matrix`.
+
+        The loads F_i and F_{i+1} (the one the step would predict too) are zero;
+        the step index does not move. The integrator is left in the state
+        Z_{i+1}: :meth:`reset` it before :meth:`step`.
+
+        Parameters
+        ----------
+        d, v, a : numpy.ndarray, shape (n,)
+            Z_i: displacement [m], velocity [m/s], acceleration [m/s²].
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            (d_{i+1}, v_{i+1}, a_{i+1}).
+        """
+        self._F_next = np.zeros(self.structure.n_dof)
+        return super().free_step(d, v, a)
+
 
 INTEGRATORS = {
     "cdm": CentralDifference,
@@ -596,13 +644,8 @@ def amplification_matrix(name: str, omega_dt: float, xi: float = 0.0, **options:
     integ = INTEGRATORS[name](sdof, 1.0, **options)
     A = np.zeros((3, 3))
     for j in range(3):
-        integ.d, integ.v, integ.a = (np.array([float(j == k)]) for k in range(3))
-        integ._F = np.zeros(1)
-        if isinstance(integ, NewmarkAverage):
-            integ._F_next = np.zeros(1)
-        integ._predict()
-        integ._correct(np.zeros(1))
-        A[:, j] = integ.d[0], integ.v[0], integ.a[0]
+        d, v, a = integ.free_step(*(np.array([float(j == k)]) for k in range(3)))
+        A[:, j] = d[0], v[0], a[0]
     return A
 
 

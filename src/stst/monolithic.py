@@ -241,7 +241,7 @@ class _LinearTLDODE:
         # ζ_extra = _amplitude · √(q₁² + (q̇₁/ω₁)²)
         self._amplitude = tld.amplitude_damping * wall / tld.tank.depth
         self._w1, self._m1 = float(w[0]), float(masses[0])
-        self._constants = np.concatenate(  # stst.kernels.whole's layout (L_*)
+        self.kernel_constants = np.concatenate(  # stst.kernels.whole's layout (L_*)
             [[n, self._rigid_mass, self._amplitude, self._w1, self._m1], w**2, 2 * zeta * w, masses]
         ).astype(float)
 
@@ -466,9 +466,9 @@ def _integrate(
 def _tank_kernel(specimen: ODESpecimen) -> tuple[int, np.ndarray] | None:
     """The kind and constants of the specimen's tank in :mod:`stst.kernels.whole`, or None if it has none."""
     if isinstance(specimen, MultimodalTLD):  # the sample period in its constants is its step's, not used here
-        return kernel.MULTIMODAL, np.array(specimen._kernel_constants(0.0))
+        return kernel.MULTIMODAL, np.array(specimen.kernel_constants(0.0))
     if isinstance(specimen, _LinearTLDODE):
-        return kernel.LINEAR, specimen._constants
+        return kernel.LINEAR, specimen.kernel_constants
     return None
 
 

@@ -412,10 +412,6 @@ class OpenSeesSubstructure:
             lines = [line.strip() for line in log if line.strip()]
         return "OpenSees said: " + " | ".join(lines[-3:]) if lines else "OpenSees gave no message"
 
-    def _check_open(self) -> None:
-        if self.closed:
-            raise ParameterError("OpenSeesSubstructure", "an open substructure", Described("a closed one"))
-
     # ------------------------------------------------------------------ the public side
 
     @property
@@ -438,6 +434,95 @@ class OpenSeesSubstructure:
         OpenSeesCentralDifference
         """
         return OpenSeesCentralDifference(self, dt, name)
+
+    # ------------------------------------------------------------------ what its integrator asks of it
+
+    def check_open(self) -> None:
+        """Refuse a closed substructure.
+
+        Raises
+        ------
+        ParameterError
+            The substructure was closed.
+        """
+        if self.closed:
+            raise ParameterError("OpenSeesSubstructure", "an open substructure", Described("a closed one"))
+
+    def start_run(self) -> tuple[int, int, int, np.ndarray]:
+        """Rebuild the model (wipe, builder) and set up OpenSees's ``CentralDifference`` transient analysis.
+
+        The run started last is the only one that may step (see :meth:`is_current`).
+
+        Returns
+        -------
+        run : int
+            The number of this run (how many were started).
+        pattern, series : int
+            Tags of the ``Plain`` load pattern and of its constant time series (tags the builder left free).
+        d : numpy.ndarray
+            The displacements of all free DOFs (OpenSees's equations) in the state the builder leaves.
+        """
+        self.check_open()
+        self._build()
+        ops = self._ops
+        pattern = max(ops.getPatterns(), default=0) + 1
+        series = 1
+        while True:  # a time-series tag the builder did not take (OpenSees lists none)
+            try:
+                ops.timeSeries("Constant", series)
+                break
+            except ops.OpenSeesError:
+                series += 1
+        ops.pattern("Plain", pattern, series)
+        ops.constraints("Plain")
+        ops.numberer("RCM")
+        ops.system("BandGeneral")
+        ops.algorithm("Linear")
+        ops.integrator("CentralDifference")
+        ops.analysis("Transient")
+        d = np.zeros(self.M.shape[0])
+        for (node, j), eq in self.equations.items():
+            d[eq] = ops.nodeDisp(node, j)
+        self._resets += 1
+        return self._resets, pattern, series, d
+
+    def is_current(self, run: int) -> bool:
+        """Whether run ``run`` (of :meth:`start_run`) may step: the last one started, and the model is open."""
+        return run == self._resets and not self.closed
+
+    def loads(self, ag: float, fe: float) -> np.ndarray:
+        """The step's loads F = −M ι a_g − e_I f_E over all free DOFs (OpenSees's equations)."""
+        return -self._Mi * ag - self._e * fe
+
+    def recorded(self, values: np.ndarray) -> np.ndarray:
+        """The entries of ``values`` (over all free DOFs) at the recorded DOFs, in the order of :attr:`nodes`."""
+        return values[self._recorded]
+
+    def advance(self, pattern: int, series: int, load: np.ndarray, dt: float, i: int) -> np.ndarray:
+        """Take OpenSees's step ``i`` of ``dt`` under the nodal loads ``load`` (over all free DOFs).
+
+        The loads replace those of load pattern ``pattern`` (time series ``series``) of :meth:`start_run`.
+
+        Returns
+        -------
+        numpy.ndarray
+            The displacements of the recorded DOFs at the step's end.
+
+        Raises
+        ------
+        RuntimeError
+            OpenSees could not take the step (quoting its last messages).
+        """
+        ops = self._ops
+        ops.remove("loadPattern", pattern)
+        ops.pattern("Plain", pattern, series)
+        for node, eqs in self._load_nodes:
+            values = np.where(eqs >= 0, load[eqs], 0.0)
+            if np.any(values):
+                ops.load(node, *values.tolist())
+        if ops.analyze(1, dt) != 0:
+            raise RuntimeError(f"OpenSees could not take step {i} (t = {i * dt:g} s): {self._failure()}")
+        return np.array([ops.nodeDisp(node, self.dof) for node in self.nodes])
 
     def close(self) -> None:
         """Wipe OpenSees's domain and let another OpenSees substructure be built (idempotent)."""
@@ -517,7 +602,7 @@ class OpenSeesCentralDifference:
                 "'cdm' for an OpenSees substructure (OpenSees's CentralDifference steps it)",
                 name,
             )
-        structure._check_open()
+        structure.check_open()
         self.structure = structure
         self.dt = check_positive("dt", dt)
         w = structure.omega_max
@@ -538,33 +623,11 @@ class OpenSeesCentralDifference:
         the same model makes this one refuse to step until it is reset again.
         """
         s = self.structure
-        s._check_open()
-        s._build()
-        ops = s._ops
-        self._pattern = max(ops.getPatterns(), default=0) + 1
-        self._series = 1
-        while True:  # a time-series tag the builder did not take (OpenSees lists none)
-            try:
-                ops.timeSeries("Constant", self._series)
-                break
-            except ops.OpenSeesError:
-                self._series += 1
-        ops.pattern("Plain", self._pattern, self._series)
-        ops.constraints("Plain")
-        ops.numberer("RCM")
-        ops.system("BandGeneral")
-        ops.algorithm("Linear")
-        ops.integrator("CentralDifference")
-        ops.analysis("Transient")
-        self._d_all = np.zeros(s.M.shape[0])
-        for (node, j), eq in s.equations.items():
-            self._d_all[eq] = ops.nodeDisp(node, j)
-        self._d = self._d_all[s._recorded].copy()
+        self._epoch, self._pattern, self._series, self._d_all = s.start_run()
+        self._d = s.recorded(self._d_all).copy()
         self.d, self.v, self.a = self._d.copy(), np.zeros(s.n_dof), np.zeros(s.n_dof)
         self._i = 0
         self._a_prev: float | None = None
-        s._resets += 1
-        self._epoch = s._resets
 
     @property
     def step_index(self) -> int:
@@ -587,29 +650,18 @@ class OpenSeesCentralDifference:
             Targets of [t_i, t_{i+1}]; afterwards ``d``, ``v``, ``a`` hold d_i, v_i, a_i.
         """
         s, dt = self.structure, self.dt
-        if self._epoch != s._resets or s.closed:
+        if not s.is_current(self._epoch):
             raise ParameterError(
                 "integrator",
                 "reset() before stepping (and after another integrator of the model was reset)",
                 None,
             )
-        ops = s._ops
-        load = -s._Mi * ag - s._e * fe
+        load = s.loads(ag, fe)
         if self._i == 0:  # the Taylor start-up of stst's CDM: d_-1 = d_0 + dt^2 a_0 / 2 (from rest)
             d_start = self._d_all + 0.5 * dt**2 * np.linalg.solve(s.M, load)
-            self._d_prev = d_start[s._recorded]
+            self._d_prev = s.recorded(d_start)
             load = load + (s.M / dt**2 - s.C / (2 * dt)) @ (self._d_all - d_start)
-        ops.remove("loadPattern", self._pattern)
-        ops.pattern("Plain", self._pattern, self._series)
-        for node, eqs in s._load_nodes:
-            values = np.where(eqs >= 0, load[eqs], 0.0)
-            if np.any(values):
-                ops.load(node, *values.tolist())
-        if ops.analyze(1, dt) != 0:
-            raise RuntimeError(
-                f"OpenSees could not take step {self._i} (t = {self._i * dt:g} s): {s._failure()}"
-            )
-        d_next = np.array([ops.nodeDisp(node, s.dof) for node in s.nodes])
+        d_next = s.advance(self._pattern, self._series, load, dt, self._i)
         self.d = self._d
         self.v = (d_next - self._d_prev) / (2 * dt)
         self.a = (d_next - 2 * self._d + self._d_prev) / dt**2

@@ -21,10 +21,33 @@ import numpy as np
 from stst.errors import Described, ParameterError, check_positive
 from stst.results import atomic_path
 
-__all__ = ["overlay", "strong_motion_window", "dt_study_figure", "stability_figure", "save"]
+__all__ = ["overlay", "strong_motion_window", "dt_study_figure", "stability_figure", "save", "import_pyplot"]
 
 
-def _pyplot():
+def import_pyplot():
+    """Import :mod:`matplotlib.pyplot`, on the non-interactive Agg backend unless one was chosen.
+
+    Matplotlib is imported only when a figure is drawn, so that the rest of
+    :mod:`stst` imports without it.
+
+    Returns
+    -------
+    module
+        :mod:`matplotlib.pyplot`.
+
+    Raises
+    ------
+    ImportError
+        If matplotlib is not installed (saying how to install it).
+
+    Examples
+    --------
+    >>> plt = import_pyplot()
+    >>> plt.__name__
+    'matplotlib.pyplot'
+    >>> fig, ax = plt.subplots()
+    >>> plt.close(fig)
+    """
     try:
         import matplotlib
 
@@ -165,7 +188,7 @@ def overlay(
     >>> len(fig.axes), fig.get_suptitle().splitlines()[-1]
     (4, 'aborted at t = 25.00 s: stroke limit')
     """
-    plt = _pyplot()
+    plt = import_pyplot()
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise ParameterError("time", "a 1-D array of at least 2 samples", Described(f"shape {t.shape}"))
@@ -268,7 +291,7 @@ def dt_study_figure(rows: list[dict]):
     >>> [t.get_text() for t in dt_study_figure(rows).legends[0].get_texts()]
     ['explicit targets, ideal table', 'cr, explicit targets, ideal table']
     """
-    plt = _pyplot()
+    plt = import_pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.0), sharex=True, layout="constrained")
 
     def integrator(r):
@@ -327,7 +350,7 @@ def stability_figure(latencies, damping_ratios, growth_rate, title: str = "STST 
     >>> len(stability_figure([0, 4], [0.01, 0.05], np.array([[0.1, -0.2], [0.2, -0.1]])).axes)
     2
     """
-    plt = _pyplot()
+    plt = import_pyplot()
     rate = np.asarray(growth_rate, dtype=float)
     fig, ax = plt.subplots(figsize=(6, 4))
     limit = float(np.max(np.abs(rate))) or 1.0
@@ -359,7 +382,7 @@ def save(fig, path: str | Path, dpi: int = 150) -> Path:
     >>> save(fig, pathlib.Path(tempfile.mkdtemp()) / "f.png").suffix
     '.png'
     """
-    plt = _pyplot()
+    plt = import_pyplot()
     path = Path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")

@@ -42,19 +42,21 @@ import scipy.linalg
 
 from stst.arith import dot, foh_update, matvec
 from stst.control import check_same_rate
+from stst.discretise import foh_matrices
 from stst.envelope import padded_rows, run_status
 from stst.errors import Described, ParameterError, check_choice, check_integer
+from stst.forms import StructureForm, UnitForm
 from stst.integrators import CentralDifference
 from stst.kernels import ENGINES, use_compiled
 from stst.kernels.stt import check_stt_compilable, run_stt_compiled
 from stst.loop import TableLoop
 from stst.monolithic import METHODS, ODESpecimen, monolithic_response
 from stst.motions import GroundKinematics, GroundMotion, integrate
+from stst.payload import check_carried_mass, check_payload
 from stst.profiles import profile_at, samples_per_step
 from stst.results import Result, SignalGroup, kinematic_signals
 from stst.specimens import LinearTLD, Specimen
 from stst.structure import Structure
-from stst.table import check_carried_mass, check_payload
 from stst.transfer import ServoTransfer
 
 __all__ = [
@@ -158,10 +160,36 @@ class StructureSpecimen(Specimen):
         """Total mass carried [kg]."""
         return self.structure.total_mass
 
+    def structure_form(self, dt: float) -> StructureForm:
+        """The structure's exact FOH step at ``dt`` and its rows, for the shaking table test (:class:`~stst.forms.StructureForm`).
+
+        Examples
+        --------
+        >>> from stst.structure import paper_frame
+        >>> StructureSpecimen(paper_frame()).structure_form(1 / 2048).mass_row.size
+        3
+        """
+        phi, g0, g1 = foh_matrices(self._A, self._B, dt)
+        influence = np.asarray(self.structure.influence, dtype=float)
+        return StructureForm(phi, g0[:, 0], g1[:, 0], self._Minv_K, self._Minv_C, influence, self._row)
+
+    def specimen_form(self, dt: float) -> UnitForm:
+        """The structure as a linear specimen unit (:class:`~stst.forms.UnitForm`): F = −ιᵀK d − ιᵀC ḋ.
+
+        With ẍ = −M⁻¹K d − M⁻¹C ḋ − ι a, the base shear ιᵀM (ẍ + ι a) has no direct term.
+
+        Examples
+        --------
+        >>> from stst.structure import paper_frame
+        >>> StructureSpecimen(paper_frame()).specimen_form(1 / 2048).row.size
+        6
+        """
+        form = self.structure_form(dt)
+        row = np.concatenate([-(self._row @ self._Minv_K), -(self._row @ self._Minv_C)])
+        return UnitForm(direct=(0.0, 0.0, 0.0), phi=form.phi, g0=form.g0, g1=form.g1, row=row)
+
     def reset(self, dt: float) -> None:
         """Precompute the exact FOH step for ``dt`` and put the structure at rest."""
-        from stst.specimens import foh_matrices
-
         super().reset(dt)
         phi, g0, g1 = foh_matrices(self._A, self._B, self.dt)
         self._phi, self._g0, self._g1 = phi, g0[:, 0], g1[:, 0]
@@ -484,13 +512,13 @@ def _record_tank(specimen, states: np.ndarray, dt: float, a_last: float) -> None
     if not isinstance(specimen, MultimodalTLD):
         return
     n = specimen.modes.size
-    c, s = specimen._kernel_constants(dt), kernel.initial_state(n)
+    c, s = specimen.kernel_constants(dt), kernel.initial_state(n)
     for k, state in enumerate(states.tolist()):
         s[: 2 * n] = state
         if k:
             s[2 * n + kernel.R_T] += dt
         kernel.watch(c, s)
-    specimen._adopt(dt, np.array(s), a_last, stacklevel=5)
+    specimen.adopt(dt, np.array(s), a_last, stacklevel=5)
 
 
 def _stt_python(specimen, table, controller, arrays, progress):

@@ -44,6 +44,7 @@ __all__ = [
     "atomic_path",
     "kinematic_signals",
     "load_hdf5",
+    "json_default",
     "HDF5_CHUNK",
     "HDF5_GZIP_LEVEL",
 ]
@@ -233,8 +234,8 @@ class Result:
 
         return {
             "stst_version": __version__,
-            "config_json": json.dumps(self.config, default=_json_default),
-            "summary_json": json.dumps(self.summary, default=_json_default),
+            "config_json": json.dumps(self.config, default=json_default),
+            "summary_json": json.dumps(self.summary, default=json_default),
         }
 
     def save_hdf5(self, path: str | Path) -> None:
@@ -325,7 +326,35 @@ def _atomic_write(path: str | Path, write: Callable[[Path], Any]) -> None:
         write(tmp)
 
 
-def _json_default(value: Any) -> Any:
+def json_default(value: Any) -> Any:
+    """The ``default`` of :func:`json.dumps` for the configurations and summaries of a result.
+
+    Parameters
+    ----------
+    value : object
+        A value :mod:`json` cannot write itself.
+
+    Returns
+    -------
+    object
+        A numpy array as a list, a numpy scalar as its Python value, a path as
+        its string.
+
+    Raises
+    ------
+    TypeError
+        For any other type (as :func:`json.dumps` expects).
+
+    Examples
+    --------
+    >>> import json
+    >>> json.dumps({"k": np.arange(2), "dt": np.float64(0.5), "file": Path("a.AT2")}, default=json_default)
+    '{"k": [0, 1], "dt": 0.5, "file": "a.AT2"}'
+    >>> json.dumps({1j}, default=json_default)
+    Traceback (most recent call last):
+    ...
+    TypeError: not JSON serialisable: set
+    """
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):

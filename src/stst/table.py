@@ -67,6 +67,7 @@ from stst.errors import (
     check_positive,
     check_range,
 )
+from stst.forms import TableForm
 from stst.units import m_to_mm, mm_to_m
 
 __all__ = [
@@ -79,8 +80,6 @@ __all__ = [
     "PAPER_FS_HZ",
     "PAPER_PLANT",
     "paper_table",
-    "check_carried_mass",
-    "check_payload",
     "plant_polynomials",
     "quantise",
     "continuous_matrices",
@@ -617,6 +616,31 @@ class ShakingTable:
             ad, bd, c = a_aug, b_aug, c_aug
         return control.ss(ad, bd, c, d, self.dt)
 
+    def table_form(self) -> TableForm:
+        """The exact ZOH step, the limits and the delay, as the compiled loop steps them (:class:`~stst.forms.TableForm`).
+
+        Examples
+        --------
+        >>> paper_table(delay_samples=2).table_form().delay_samples
+        2
+        """
+
+        def inf(value):
+            return math.inf if value is None else float(value)
+
+        stroke = math.inf if self.stroke_limit_m is None else m_to_mm(self.stroke_limit_m)
+        return TableForm(
+            self._ad,
+            self._bd,
+            self._c[2],
+            float(self._d[2, 1]),
+            inf(self.command_limit_v),
+            self.command_resolution_v,
+            int(self.delay_samples),
+            inf(self._flow_limit_v),
+            stroke,
+        )
+
     def continuous_model(self):
         """The continuous linear table (no delay) as a python-control state space.
 
@@ -687,78 +711,6 @@ plant: Eq. 10 with Table 1's gains cannot match both columns. The rejected
 alternative, the fit to the PID column (Kv = 34.22 (mm/s)/V, ω0 = 102.2 rad/s,
 ξ0 = 0.107, Kp = 0.592 V/mm), made TVCM-VPF amplify 27 % at 4 Hz and 2.7× at
 7.8 Hz against the paper's ≤ 0.83 %."""
-
-
-def check_carried_mass(table, mass_kg: float) -> None:
-    """Refuse a carried mass that makes the table's explicit reaction coupling unstable.
-
-    With control–structure interaction (``table_mass_kg`` set) the specimen's
-    force enters the table one sample late; for a rigid mass M on a table of mass
-    m_t the table acceleration then obeys a_k ≈ −(M/m_t)·a_{k−1} + …, which grows
-    without bound once M ≥ m_t. A table without a mass (no interaction) or an
-    ideal table accepts any mass.
-
-    Parameters
-    ----------
-    table : ShakingTable or IdealTable
-        The transfer system.
-    mass_kg : float
-        Mass it carries [kg].
-
-    Raises
-    ------
-    ParameterError
-        Naming ``table_mass_kg``, the carried mass and the table's.
-
-    Examples
-    --------
-    >>> check_carried_mass(paper_table(table_mass_kg=2000.0), 1500.0)
-    >>> check_carried_mass(paper_table(table_mass_kg=1000.0), 1500.0)
-    Traceback (most recent call last):
-    ...
-    stst.errors.ParameterError: table_mass_kg: expected a table mass above the 1500 kg it carries (with control-structure interaction the one-sample-late reaction is unstable when the carried mass exceeds the table's), got 1000.0
-    """
-    table_mass = getattr(table, "table_mass_kg", None)
-    if table_mass is not None and mass_kg >= table_mass:
-        raise ParameterError(
-            "table_mass_kg",
-            f"a table mass above the {mass_kg:g} kg it carries (with control-structure interaction the "
-            "one-sample-late reaction is unstable when the carried mass exceeds the table's)",
-            table_mass,
-        )
-
-
-def check_payload(table, mass_kg: float, what: str = "specimen") -> None:
-    """Refuse a load heavier than the table's payload (``table.limits.payload_kg``).
-
-    Parameters
-    ----------
-    table : ShakingTable or IdealTable
-        The transfer system; one without limits or payload accepts any mass.
-    mass_kg : float
-        Mass it would carry [kg].
-    what : str
-        What is carried, for the message (``"specimen"``, ``"structure"``).
-
-    Raises
-    ------
-    ParameterError
-        Naming ``what``, the payload and the mass.
-
-    Examples
-    --------
-    >>> check_payload(paper_table(), 1165.0)
-    >>> check_payload(paper_table(), 12000.0, "structure")
-    Traceback (most recent call last):
-    ...
-    stst.errors.ParameterError: structure: expected a structure of at most 10000 kg (the table's payload), got 12000 kg
-    """
-    limits = getattr(table, "limits", None)
-    payload = None if limits is None else limits.payload_kg
-    if payload is not None and mass_kg > payload:
-        raise ParameterError(
-            what, f"a {what} of at most {payload:g} kg (the table's payload)", Described(f"{mass_kg:g} kg")
-        )
 
 
 def paper_table(**options) -> ShakingTable:

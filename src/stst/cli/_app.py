@@ -287,3 +287,41 @@ def _root(
     ),
 ) -> None:
     """Shaking table substructure testing: explicit CDM, TVCM-VPF control, TLD specimens."""
+
+
+def save_result(result, folder: Path, stem: str, formats: tuple[str, ...]) -> list[Path]:
+    """Write ``result`` to ``folder`` as ``<stem>.h5`` / ``<stem>_<group>.csv`` / ``<stem>.mat`` (atomically).
+
+    Parameters
+    ----------
+    result : stst.results.Result
+    folder : pathlib.Path
+    stem : str
+    formats : tuple of str
+        Some of ``'h5'``, ``'csv'``, ``'mat'`` (:data:`stst.cli.run.FORMATS`).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile
+    >>> from stst.results import Result, SignalGroup
+    >>> r = Result({"fast": SignalGroup("fast", 0.1, {"x": (np.zeros(3), "m")})})
+    >>> [p.name for p in save_result(r, Path(tempfile.mkdtemp()), "demo", ("h5", "csv"))]
+    ['demo.h5', 'demo_fast.csv']
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for fmt in formats:
+        if fmt == "h5":
+            result.save_hdf5(folder / f"{stem}.h5")
+            written.append(folder / f"{stem}.h5")
+        elif fmt == "csv":
+            written.extend(result.save_csv(folder, stem))
+        else:
+            result.save_mat(folder / f"{stem}.mat")
+            written.append(folder / f"{stem}.mat")
+    return written

@@ -17,6 +17,7 @@ from stst.cli._app import (
     collect_warnings,
     print_json,
     print_warnings,
+    save_result,
     stderr_console,
     stdout_console,
     user_errors,
@@ -58,44 +59,6 @@ def parse_formats(text: str) -> tuple[str, ...]:
         if item not in chosen:
             chosen.append(item)
     return tuple(chosen)
-
-
-def save_result(result, folder: Path, stem: str, formats: tuple[str, ...]) -> list[Path]:
-    """Write ``result`` to ``folder`` as ``<stem>.h5`` / ``<stem>_<group>.csv`` / ``<stem>.mat`` (atomically).
-
-    Parameters
-    ----------
-    result : stst.results.Result
-    folder : pathlib.Path
-    stem : str
-    formats : tuple of str
-        Some of :data:`FORMATS`.
-
-    Returns
-    -------
-    list of pathlib.Path
-        The files written.
-
-    Examples
-    --------
-    >>> import numpy as np, tempfile
-    >>> from stst.results import Result, SignalGroup
-    >>> r = Result({"fast": SignalGroup("fast", 0.1, {"x": (np.zeros(3), "m")})})
-    >>> [p.name for p in save_result(r, Path(tempfile.mkdtemp()), "demo", ("h5", "csv"))]
-    ['demo.h5', 'demo_fast.csv']
-    """
-    folder.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    for fmt in formats:
-        if fmt == "h5":
-            result.save_hdf5(folder / f"{stem}.h5")
-            written.append(folder / f"{stem}.h5")
-        elif fmt == "csv":
-            written.extend(result.save_csv(folder, stem))
-        else:
-            result.save_mat(folder / f"{stem}.mat")
-            written.append(folder / f"{stem}.mat")
-    return written
 
 
 def _outcome(summary: dict) -> str:

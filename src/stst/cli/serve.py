@@ -25,6 +25,7 @@ from stst.cli._app import (
     collect_warnings,
     print_json,
     print_warnings,
+    save_result,
     stdout_console,
     user_errors,
 )
@@ -271,7 +272,6 @@ def run_realtime(
     its abort button makes the client stop with ABORT ``OPERATOR`` (the server
     ramps the table to rest).
     """
-    from stst.cli.run import save_result
     from stst.config import build, load_config
     from stst.realtime import load_key
     from stst.realtime.client import RealtimeClient

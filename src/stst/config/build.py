@@ -16,9 +16,9 @@ from stst.config.schema import (
     TABLE_OPTIONS,
     TVC_GAINS,
     TestConfig,
-    _at,
+    at_key,
 )
-from stst.config.summary import _summary
+from stst.config.summary import run_summary
 from stst.errors import Described, ParameterError, StabilityError
 
 
@@ -101,7 +101,7 @@ class ConfiguredTest:
         if self.config.source is not None:
             result.config["source"] = self.config.source
         result.config["run"] = run
-        result.summary = _summary(self, result)
+        result.summary = run_summary(self, result)
         return result
 
 
@@ -138,10 +138,10 @@ def _opensees(c: dict):
 
     names = {k: f"structure.{k}" for k in ("builder", "interface_node", "dof", "nodes", "labels")}
     names["openseespy"] = "structure.kind"
-    with _at("structure", names):
+    with at_key("structure", names):
         import_opensees()  # before the builder's file runs
     builder = _builder(c["builder"])
-    with _at("structure", names):
+    with at_key("structure", names):
         return OpenSeesSubstructure(
             builder, c.get("interface_node"), dof=c["dof"], nodes=c.get("nodes"), labels=c.get("labels")
         )
@@ -154,7 +154,7 @@ def _structure(c: dict):
         return _opensees(c)
     if c.get("preset") == "paper-frame":
         return paper_frame()
-    with _at("structure", {"masses": "structure.masses_kg", "stiffnesses": "structure.stiffnesses_n_m"}):
+    with at_key("structure", {"masses": "structure.masses_kg", "stiffnesses": "structure.stiffnesses_n_m"}):
         frame = shear_frame(c["masses_kg"], c["stiffnesses_n_m"], interface_dof=c["interface_dof"])
         if c["damping"] == "rayleigh":
             C = rayleigh_damping(frame.M, frame.K, c["damping_ratio"])
@@ -184,7 +184,7 @@ def _unit(c: dict):
         "width": "specimen.tank.width_m",
         "depth": "specimen.tank.depth_m",
     }
-    with _at("specimen", names):
+    with at_key("specimen", names):
         if model in ("rigid-mass", "oscillator"):
             if model == "rigid-mass":
                 return RigidMass(c["mass_kg"])
@@ -239,7 +239,7 @@ def _table(c: dict, fs: float):
 
     limits = c.get("limits")
     if limits is not None:
-        with _at("table.limits", {k: f"table.limits.{k}" for k in LIMIT_KEYS}):
+        with at_key("table.limits", {k: f"table.limits.{k}" for k in LIMIT_KEYS}):
             limits = TableLimits(**limits)
     if c["kind"] == "ideal":
         return IdealTable(fs, derivatives=c["derivatives"], limits=limits)
@@ -249,7 +249,7 @@ def _table(c: dict, fs: float):
     names.update(
         {"kv": "table.kv_mm_s_v", "omega0": "table.omega0_rad_s", "xi0": "table.xi0", "fs": "test.fs_hz"}
     )
-    with _at("table", names):
+    with at_key("table", names):
         if c["kind"] == "paper":
             plant = PAPER_PLANT
         else:
@@ -271,7 +271,7 @@ def _controller(c: dict, table, fs: float):
     gains = c["gains"]
     names = {k: f"controller.gains.{k}" for k in TVC_GAINS + PID_GAINS}
     names.update({"gains": "controller.gains", "fs": "test.fs_hz"})
-    with _at("controller", names):
+    with at_key("controller", names):
         if gains == "table1":
             gains = TABLE1_GAINS
         elif gains == "paper-pid":
@@ -298,7 +298,7 @@ def _motion(c: dict, test: dict):
     from stst.motions import integrate, load_motion
 
     names = {"dt": "motion.record_dt_s", "units": "motion.units", "pga": "motion.pga_m_s2"}
-    with _at("motion", names):
+    with at_key("motion", names):
         if c.get("synthetic"):
             duration = test.get("duration_s", SYNTHETIC_DURATION_S)
             return _synthetic(test["seed"], c["pga_m_s2"], duration, c["record_dt_s"], c["baseline"])
@@ -382,7 +382,7 @@ def build(config: TestConfig) -> ConfiguredTest:
 
     specimen = _specimen(c["specimen"], test["seed"])
     _payload(c["table"], specimen.mass, "specimen", "a specimen")
-    with _at("test", {"dt": "test.dt_s", "profile": "test.profile", "lead_s": "test.lead_s"}):
+    with at_key("test", {"dt": "test.dt_s", "profile": "test.profile", "lead_s": "test.lead_s"}):
         hybrid = HybridTest(
             frame,
             specimen,

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from stst.config.build import build
-from stst.config.schema import TestConfig, _validate
+from stst.config.schema import TestConfig, validate_config
 from stst.errors import Described, ParameterError
 
 
@@ -55,7 +55,7 @@ def config_from_dict(
     stst.errors.ParameterError: test.dt_s: expected a number > 0 [s], got '0.01'
     """
     base = Path.cwd() if base is None else Path(base)
-    config = TestConfig(_validate(data, base, allow_builder_path))
+    config = TestConfig(validate_config(data, base, allow_builder_path))
     if check_build:
         build(config)
     return config

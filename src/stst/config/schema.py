@@ -200,8 +200,44 @@ class _Section:
 
 
 @contextmanager
-def _at(name: str, names: Mapping[str, str] | None = None) -> Iterator[None]:
-    """Re-raise a ParameterError from the library under the dotted key of the configuration."""
+def at_key(name: str, names: Mapping[str, str] | None = None) -> Iterator[None]:
+    """Re-raise a ParameterError from the library under the dotted key of the configuration.
+
+    Parameters
+    ----------
+    name : str
+        The dotted key of the section or value being built (``"table"``,
+        ``"test.dt_s"``).
+    names : mapping of str to str, optional
+        The dotted key for each parameter name the library may report
+        (``{"kv": "table.kv_mm_s_v"}``). A name not in it is reported as
+        ``name`` itself when it is the last part of ``name``, else as
+        ``"name (parameter)"``.
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    ParameterError
+        Of the same type as the one raised inside, under the configuration's
+        key, chained to it.
+
+    Examples
+    --------
+    >>> from stst.errors import ParameterError
+    >>> with at_key("table", {"kv": "table.kv_mm_s_v"}):
+    ...     raise ParameterError("kv", "a number > 0", -1.0)
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: table.kv_mm_s_v: expected a number > 0, got -1.0
+    >>> with at_key("table"):
+    ...     raise ParameterError("xi0", "a number > 0", 0.0)
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: table (xi0): expected a number > 0, got 0.0
+    """
     try:
         yield
     except ParameterError as err:
@@ -234,7 +270,7 @@ def _compensation_keys(s: _Section, fs: float) -> None:
         raise ParameterError(
             "test.lead_s", "0 with test.compensation (both would lead the command)", s.out["lead_s"]
         )
-    with _at("test.compensation_options", {k: f"test.compensation_options.{k}" for k in options}):
+    with at_key("test.compensation_options", {k: f"test.compensation_options.{k}" for k in options}):
         make_compensation(name, 1.0 / fs, **options)
     s.out["compensation_options"] = dict(options)
 
@@ -273,12 +309,12 @@ def _test_section(data: Any) -> dict:
         options = s.data.get("integrator_options", {})
         if not isinstance(options, Mapping):
             raise ParameterError("test.integrator_options", "a table ([test.integrator_options])", options)
-        with _at("test.integrator_options", {"rho_inf": "test.integrator_options.rho_inf"}):
+        with at_key("test.integrator_options", {"rho_inf": "test.integrator_options.rho_inf"}):
             s.out["integrator_options"] = check_integrator_options(name, options)
         _compensation_keys(s, fs)
         from stst.profiles import samples_per_step
 
-        with _at("test.dt_s", {"dt": "test.dt_s", "fs": "test.fs_hz"}):
+        with at_key("test.dt_s", {"dt": "test.dt_s", "fs": "test.fs_hz"}):
             samples_per_step(s.out["dt_s"], fs)
     return s.out
 
@@ -563,7 +599,46 @@ def _motion_section(data: Any, base: Path | None) -> dict:
     return s.out
 
 
-def _validate(data: Any, base: Path | None, allow_builder_path: bool = False) -> dict:
+def validate_config(data: Any, base: Path | None, allow_builder_path: bool = False) -> dict:
+    """Validate every section of a parsed test description and fill in its defaults.
+
+    Only the schema is checked here; :func:`~stst.config.config_from_dict`
+    also builds the test once (:mod:`stst.config.build`).
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed TOML: the sections ``test``, ``structure``, ``specimen``,
+        ``table``, ``controller`` (optional) and ``motion``.
+    base : pathlib.Path or None
+        Folder that a relative ``motion.file`` or ``structure.builder``
+        resolves against.
+    allow_builder_path : bool, optional
+        Allow a ``structure.builder`` outside ``base``.
+
+    Returns
+    -------
+    dict
+        The normalised sections, every default filled in (the data of a
+        :class:`TestConfig`).
+
+    Raises
+    ------
+    ParameterError
+        For any missing section or bad key or value, naming its dotted key.
+
+    Examples
+    --------
+    >>> out = validate_config({"test": {"kind": "stt"}, "structure": {"preset": "paper-frame"},
+    ...     "specimen": {"model": "linear-tld", "units_on_table": 24},
+    ...     "table": {"kind": "paper"}, "controller": {"kind": "tvc"}, "motion": {"synthetic": True}}, None)
+    >>> out["controller"]["gains"], out["specimen"]["n_modes"]
+    ('table1', 10)
+    >>> validate_config({"test": {}}, None)
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: test.dt_s: expected a number > 0 [s] (required), got nothing (the key is missing)
+    """
     top = _Section(data, "")
     top.allow(SECTIONS, " (a section)")
 

@@ -12,7 +12,40 @@ if TYPE_CHECKING:
     from stst.config.build import ConfiguredTest
 
 
-def _summary(test: ConfiguredTest, result) -> dict[str, Any]:
+def run_summary(test: ConfiguredTest, result) -> dict[str, Any]:
+    """The summary of a configured test's run: peak interface response and tracking of the reference.
+
+    Parameters
+    ----------
+    test : ConfiguredTest
+        The test that ran (:func:`~stst.config.build`).
+    result : Result
+        Its signals, with ``config["run"]`` and the loop's ``summary``
+        (``status``, ``abort``, ``peak_table_displacement_m``).
+
+    Returns
+    -------
+    dict
+        ``kind``, ``duration_s``, ``interface`` (the label of the interface
+        DOF), its peak displacement [m] and absolute acceleration [m/s²], the
+        table's peak acceleration [m/s²], the motion's PGA [m/s²], the loop's
+        summary, and the amplitude deviation, correlation and normalised RMS
+        error [%] of the table's displacement and acceleration against the
+        target (stst) or command (stt): None when the run was not ``ok`` or
+        the reference is identically zero.
+
+    Examples
+    --------
+    >>> from stst.config import config_from_dict
+    >>> from stst.config.build import build
+    >>> cfg = config_from_dict({"test": {"dt_s": 1 / 256, "duration_s": 0.5},
+    ...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+    ...     "table": {"kind": "ideal"}, "motion": {"synthetic": True}})
+    >>> test = build(cfg)
+    >>> summary = run_summary(test, test.run())
+    >>> summary["kind"], summary["status"], round(summary["tracking_d_correlation_pct"], 6)
+    ('stst', 'ok', 100.0)
+    """
     from stst.metrics import amplitude_deviation, correlation, normalised_rms_error
 
     label = test.frame.labels[test.frame.interface_dof].replace(" ", "_")

@@ -52,6 +52,7 @@ from stst.table import PlantParameters, plant_polynomials
 
 __all__ = [
     "plant_tf",
+    "tvc_polynomials",
     "closed_loop_tf",
     "EquivalentCharacteristics",
     "equivalent_characteristics",
@@ -88,7 +89,33 @@ def plant_tf(plant: PlantParameters) -> control.TransferFunction:
     return control.tf(*plant_polynomials(plant))
 
 
-def _tvc_polynomials(plant: PlantParameters, g: TVCGains) -> tuple[np.ndarray, np.ndarray]:
+def tvc_polynomials(plant: PlantParameters, g: TVCGains) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the continuous TVC closed loop r → y (Eq. 11), highest power first.
+
+    With the plant W0 = N/D of Eq. 10 (:func:`stst.table.plant_polynomials`)
+    and u = F_r(s) r − F_y(s) y, y/r = N F_r / (D + N F_y), where
+    F_r = Kar s² + Kvr s + Kdr and F_y = Kaf s² + Kvf s + Kdf.
+
+    Parameters
+    ----------
+    plant : PlantParameters
+    g : TVCGains
+
+    Returns
+    -------
+    num : numpy.ndarray, shape (3,)
+        ``N F_r`` (leading zeros kept).
+    den : numpy.ndarray, shape (4,)
+        ``D + N F_y``, the closed loop's characteristic cubic.
+
+    Examples
+    --------
+    >>> from stst.control.tvc import TVCGains
+    >>> g = TVCGains(kdf=0.5, kvf=0.0, kaf=0.0, kdr=0.5, kvr=0.0, kar=0.0)
+    >>> num, den = tvc_polynomials(PlantParameters(kv=34.0, omega0=10.0, xi0=0.1), g)
+    >>> num.tolist(), den.tolist()
+    ([0.0, 0.0, 17.0], [0.01, 0.02, 1.0, 17.0])
+    """
     # Eq. 11 from Eq. 10: u = F_r(s) r − F_y(s) y around W0 = N/D gives
     # y/r = N F_r / (D + N F_y), F_r = Kar s² + Kvr s + Kdr, F_y = Kaf s² + Kvf s + Kdf.
     num_p, den_p = plant_polynomials(plant)
@@ -124,7 +151,7 @@ def closed_loop_tf(plant: PlantParameters, gains: TVCGains | PIDGains) -> contro
     1.0
     """
     if isinstance(gains, TVCGains):
-        num, den = _tvc_polynomials(plant, gains)
+        num, den = tvc_polynomials(plant, gains)
         return control.tf(np.trim_zeros(num, "f") if np.any(num) else [0.0], den)
     if isinstance(gains, PIDGains):
         c = control.tf([gains.kp], [1.0])
@@ -176,7 +203,7 @@ def equivalent_characteristics(plant: PlantParameters, gains: TVCGains) -> Equiv
     # The TVC cubic a3 s³ + a2 s² + a1 s + a0, divided by a1 = 1 + Kv Kvf, is the
     # unity-feedback characteristic polynomial s (s²/ω² + 2ξ s/ω + 1) + k0 of Eq. 10
     # with (k0, ω, ξ): Eqs. 13–15.
-    _, den = _tvc_polynomials(plant, gains)
+    _, den = tvc_polynomials(plant, gains)
     a3, a2, a1, a0 = (float(c) for c in den)
     if a1 <= 0.0:
         return EquivalentCharacteristics(math.nan, math.nan, math.nan)
@@ -226,7 +253,7 @@ def routh(plant: PlantParameters, gains: TVCGains) -> RouthReport:
     >>> routh(PlantParameters(34.0, 125.66, 0.095), TABLE1_GAINS).stable
     True
     """
-    _, den = _tvc_polynomials(plant, gains)
+    _, den = tvc_polynomials(plant, gains)
     a3, a2, a1, a0 = (float(c) for c in den)
     conditions = {
         "a3 = 1/omega0^2": a3,

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stst.control.analysis import _tvc_polynomials, routh
+from stst.control.analysis import routh, tvc_polynomials
 from stst.control.tvc import TVCGains
 from stst.errors import Described, StabilityError, check_positive
 from stst.table import PlantParameters, plant_polynomials
@@ -53,7 +53,7 @@ def slow_pole(plant: PlantParameters, gains: TVCGains) -> float:
     >>> round(slow_pole(PlantParameters(34.0, 125.66, 0.095), TABLE1_GAINS), 2)
     -25.12
     """
-    _, den = _tvc_polynomials(plant, gains)
+    _, den = tvc_polynomials(plant, gains)
     roots = np.roots(den)
     real = roots[np.abs(roots.imag) <= 1e-9 * np.maximum(1.0, np.abs(roots))].real
     return float(real[np.argmin(np.abs(real))])

@@ -38,6 +38,7 @@ import numpy as np
 import scipy.linalg
 
 from stst.errors import ParameterError, check_nonnegative, check_positive
+from stst.forms import ControllerForm
 from stst.table import PAPER_PLANT
 from stst.units import m_to_mm
 
@@ -215,6 +216,17 @@ class PIDController:
         self._ki_dt = gains.ki * self.dt
         self._limit = math.inf if self.command_limit_v is None else self.command_limit_v
         self.reset()
+
+    def controller_form(self) -> ControllerForm:
+        """Kind 0: kp, ki·dt, the derivative filter's a and b, the valve limit, kvff (:class:`~stst.forms.ControllerForm`).
+
+        Examples
+        --------
+        >>> PIDController(PIDGains(kp=1.0, ki=1.0), fs=100.0).controller_form().params[:2].tolist()
+        [1.0, 0.01]
+        """
+        params = [self.gains.kp, self._ki_dt, self._filt_a, self._filt_b, self._limit, self.gains.kvff]
+        return ControllerForm(0, np.array(params))
 
     def reset(self) -> None:
         """Clear the integrator, the derivative filter and the stored error.

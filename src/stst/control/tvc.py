@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stst.errors import ParameterError, check_finite_array, check_positive
+from stst.forms import ControllerForm
 from stst.units import m_to_mm
 
 __all__ = ["TVCGains", "TVCController", "TABLE1_GAINS", "tvc_command"]
@@ -197,6 +198,16 @@ class TVCController:
         )
         self._row = gains.as_row()
         self._limit = math.inf if self.command_limit_v is None else self.command_limit_v
+
+    def controller_form(self) -> ControllerForm:
+        """Kind 1: the six gains of its row and the valve limit (:class:`~stst.forms.ControllerForm`).
+
+        Examples
+        --------
+        >>> TVCController(TABLE1_GAINS, fs=2048.0).controller_form().kind
+        1
+        """
+        return ControllerForm(1, np.array([*self._row, self._limit]))
 
     def reset(self) -> None:
         """Nothing to clear: the law is static (kept for the block interface).

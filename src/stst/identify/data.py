@@ -16,7 +16,13 @@ import numpy as np
 
 from stst.control import PIDGains, TVCGains
 from stst.errors import Described, ParameterError, check_finite_array, check_positive
-from stst.identify.readers import _SINE_CSV_COLUMNS, TABLE_COLUMNS, _csv_column, _read_csv, _refuse_nan_rows
+from stst.identify.readers import (
+    SINE_CSV_COLUMNS,
+    TABLE_COLUMNS,
+    csv_column,
+    read_checked_csv,
+    refuse_nan_rows,
+)
 
 __all__ = ["SineTestData", "SineExperiment", "SlowPoleDatum"]
 
@@ -95,11 +101,11 @@ class SineTestData:
         [0.048]
         """
         path = Path(path)
-        frame = _read_csv(path, TABLE_COLUMNS)
-        column = {name: _csv_column(frame, name, path) for name in frame.columns if name in _SINE_CSV_COLUMNS}
+        frame = read_checked_csv(path, TABLE_COLUMNS)
+        column = {name: csv_column(frame, name, path) for name in frame.columns if name in SINE_CSV_COLUMNS}
         for name in ("frequency_hz", "amplitude_sigma", "delay_sigma_ms"):
             if name in column:
-                _refuse_nan_rows(name, column[name], path)
+                refuse_nan_rows(name, column[name], path)
         return cls(
             column["frequency_hz"],
             column["amplitude_ratio"],

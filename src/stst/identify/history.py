@@ -22,7 +22,13 @@ import scipy.optimize
 
 from stst.control import PIDGains, TVCGains
 from stst.errors import Described, ParameterError, check_finite_array, check_positive
-from stst.identify.fitting import PLANT_PARAMETERS, _check_fit, _check_residuals, _Model, _result
+from stst.identify.fitting import (
+    PLANT_PARAMETERS,
+    FitModel,
+    calibration_from_fit,
+    check_fit_names,
+    check_residuals,
+)
 from stst.identify.result import Calibration, Residual
 from stst.table import PlantParameters, ShakingTable
 from stst.units import m_to_mm
@@ -104,8 +110,8 @@ def calibrate_history(
         raise ParameterError("gains", "a PIDGains or TVCGains", gains)
     fs = 1.0 / dt
     ShakingTable(initial_plant, fs)
-    names = _check_fit(fit, False, [])
-    model = _Model(names, initial_plant, fs, None)
+    names = check_fit_names(fit, False, [])
+    model = FitModel(names, initial_plant, fs, None)
     inputs = m_to_mm(np.vstack([r, v, a]))
     y_mm = m_to_mm(y)
     steps_t = np.arange(n) * dt
@@ -119,9 +125,9 @@ def calibrate_history(
         return (simulate(x) - y_mm) / m_to_mm(sigma)
 
     labels = [f"response at t = {k * dt:.4g} s" for k in range(n)]
-    _check_residuals(residuals(model.x0), labels, "at the start of the fit")
+    check_residuals(residuals(model.x0), labels, "at the start of the fit")
     sol = scipy.optimize.least_squares(residuals, model.x0, bounds=model.bounds)
-    _check_residuals(sol.fun, labels, "at the solution")
+    check_residuals(sol.fun, labels, "at the solution")
     err = simulate(sol.x) - y_mm
     rows = [
         Residual(
@@ -142,4 +148,4 @@ def calibrate_history(
         ),
     ]
     values = model.values(sol.x)
-    return _result(model, sol, values, rows, labels, [])
+    return calibration_from_fit(model, sol, values, rows, labels, [])

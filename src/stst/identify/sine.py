@@ -25,7 +25,13 @@ from stst.control import (
 from stst.control.design import slow_pole as design_slow_pole
 from stst.errors import ParameterError, check_positive
 from stst.identify.data import SineExperiment, SineTestData, SlowPoleDatum
-from stst.identify.fitting import PLANT_PARAMETERS, _check_fit, _check_residuals, _Model, _result
+from stst.identify.fitting import (
+    PLANT_PARAMETERS,
+    FitModel,
+    calibration_from_fit,
+    check_fit_names,
+    check_residuals,
+)
 from stst.identify.result import Calibration, Residual
 from stst.table import PlantParameters, ShakingTable
 
@@ -125,9 +131,9 @@ def calibrate_sine(
         raise ParameterError("initial_plant", "a PlantParameters", initial_plant)
     fs = check_positive("fs", fs)
     ShakingTable(initial_plant, fs)  # validates fs against ω0
-    names = _check_fit(fit, fit_pid_kp, experiments)
+    names = check_fit_names(fit, fit_pid_kp, experiments)
     pid_kp = next((e.gains.kp for e in experiments if isinstance(e.gains, PIDGains)), None)
-    model = _Model(names, initial_plant, fs, pid_kp)
+    model = FitModel(names, initial_plant, fs, pid_kp)
     if min_gain_margin is not None:
         min_gain_margin = check_positive("min_gain_margin", min_gain_margin)
         if min_gain_margin <= 1.0:
@@ -178,9 +184,9 @@ def calibrate_sine(
     if min_gain_margin is not None:
         labels.extend("pid min_gain_margin" for _ in pid_experiments)
     nan_rows, nan_warnings = _nan_row_report(experiments)
-    _check_residuals(residuals(model.x0), labels, "at the start of the fit")
+    check_residuals(residuals(model.x0), labels, "at the start of the fit")
     sol = scipy.optimize.least_squares(residuals, model.x0, bounds=model.bounds, x_scale=1.0)
-    _check_residuals(sol.fun, labels, "at the solution")
+    check_residuals(sol.fun, labels, "at the solution")
     rows = []
     for e, (ratio, delay) in zip(experiments, predict(sol.x), strict=True):
         rows.extend(_residual_rows(e, ratio, delay))
@@ -200,7 +206,7 @@ def calibrate_sine(
         for gm, r in zip(margins(sol.x), margin_residuals(sol.x), strict=True):
             rows.append(Residual("pid", math.nan, "min_gain_margin", min_gain_margin, gm, float(r)))
     values = model.values(sol.x)
-    return _result(model, sol, values, rows, labels, experiments, nan_rows, nan_warnings)
+    return calibration_from_fit(model, sol, values, rows, labels, experiments, nan_rows, nan_warnings)
 
 
 def _residual_rows(e: SineExperiment, ratio: np.ndarray, delay: np.ndarray) -> list[Residual]:

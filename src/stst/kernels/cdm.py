@@ -685,7 +685,7 @@ def cdm_arrays(
     stst.errors.StabilityError: dt: expected dt < 2/omega_max = 0.024701 s, got 0.05
     """
     from stst.errors import StabilityError, check_positive
-    from stst.integrators import _cdm_matrices, stability_limit
+    from stst.integrators import cdm_matrices, stability_limit
     from stst.structure import Structure
 
     if not isinstance(structure, Structure):
@@ -701,7 +701,7 @@ def cdm_arrays(
         M, C, K = M.toarray(), C.toarray(), K.toarray()
     elif kernel in ("csr", "tridiagonal") and not structure.is_sparse:
         M, C, K = (scipy.sparse.csr_array(x) for x in (M, C, K))
-    A, B, D = _cdm_matrices(M, C, K, dt)
+    A, B, D = cdm_matrices(M, C, K, dt)
     Mi = np.ascontiguousarray(M @ structure.influence, dtype=float)
     common = {"dt": dt, "Mi": Mi, "interface_dof": structure.interface_dof, "structure": structure}
     if not scipy.sparse.issparse(A):

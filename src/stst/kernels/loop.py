@@ -35,6 +35,7 @@ import numpy as np
 from stst.kernels import cached_njit, require_numba
 from stst.kernels.borrow import borrow
 from stst.kernels.multimodal import sample as multimodal_sample
+from stst.kernels.products import dot, matvec_into, sparse_matvec_into
 
 numba = require_numba()
 # error_model="numpy": a division by zero gives inf or nan as in numpy (never reached with valid
@@ -85,42 +86,6 @@ MM_CONSTANTS = 13
 
 # profile kinds, in the order of stst.profiles.PROFILES
 P_QUADRATIC, P_CUBIC, P_LINEAR, P_HOLD = 0, 1, 2, 3
-
-
-@inline
-def _matvec_into(at, x, out, offset=0):
-    """out = a x[offset:] from the transpose ``at`` (C-contiguous), each row summed in order (stst.arith.matvec)."""
-    n, m = at.shape
-    x0 = x[offset]
-    for r in range(m):
-        out[r] = at[0, r] * x0
-    for c in range(1, n):
-        xc = x[offset + c]
-        for r in range(m):
-            out[r] += at[c, r] * xc
-
-
-@inline
-def _sparse_matvec_into(indptr, indices, data, x, out):
-    """out = a x from a's compressed columns, summed column by column: equal to :func:`_matvec_into`,
-    whose skipped terms are exact zeros (0·x adds nothing to a finite sum)."""
-    for r in range(out.size):
-        out[r] = 0.0
-    for c in range(indptr.size - 1):
-        xc = x[c]
-        for p in range(indptr[c], indptr[c + 1]):
-            out[indices[p]] += data[p] * xc
-
-
-@inline
-def _dot(row, x):
-    """row · x summed in order from the first term (stst.arith.dot)."""
-    if row.size == 0:
-        return 0.0
-    acc = row[0] * x[0]
-    for c in range(1, row.size):
-        acc += row[c] * x[c]
-    return acc
 
 
 @inline
@@ -212,7 +177,7 @@ def _table_step(u, load, x, work, ad, bd, crow_a, d_load, tp, line, st, m, chann
         u = held
     if abs(u) > tp[3]:
         u = math.copysign(tp[3], u)
-    _matvec_into(ad, x, work)
+    matvec_into(ad, x, work)
     for r in range(x.size):
         x[r] = work[r] + (bd[r, 0] * u + bd[r, 1] * load)
     limit = tp[4]
@@ -222,7 +187,7 @@ def _table_step(u, load, x, work, ad, bd, crow_a, d_load, tp, line, st, m, chann
         if x[1] * sign_x > 0.0:
             x[1] = 0.0
         x[2] = x[0]
-    acc = _dot(crow_a, x)
+    acc = dot(crow_a, x)
     true_d = x[0] / 1000.0
     true_v = x[1] / 1000.0
     true_a = (acc + d_load * load) / 1000.0
@@ -366,7 +331,7 @@ def _linear_unit(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st):
     n_state = sx.size
     if st[S_SPEC_FIRST] == 0.0 and n_state > 0:  # stst.arith.foh_update
         a_prev = st[S_SPEC_A_PREV]
-        _sparse_matvec_into(phi[0], phi[1], phi[2], sx, swork)
+        sparse_matvec_into(phi[0], phi[1], phi[2], sx, swork)
         for r in range(n_state):
             sx[r] = (swork[r] + g0[r] * a_prev) + g1[r] * a
     st[S_SPEC_FIRST] = 0.0
@@ -379,7 +344,7 @@ def _linear_unit(d, v, a, sx, swork, phi, g0, g1, srow, sp, wall, st):
         zeta_extra = sp[AD_COEF] * math.sqrt(q1 * q1 + r * r) / sp[AD_DEPTH]
         sx[n] = v1 * math.exp(-2.0 * zeta_extra * w1 * sp[AD_DT])
         extra = 2.0 * sp[AD_M1] * zeta_extra * w1 * sx[n]
-    acc = _dot(srow, sx)
+    acc = dot(srow, sx)
     if sp[0] == 0.0 and sp[1] == 0.0:
         unit = sp[2] * a + acc - extra
     else:
@@ -539,11 +504,11 @@ def run_steps(
             a0 = np.linalg.solve(M, f_vec - K @ cdm_d)
             cdm_d_prev[:] = cdm_d + 0.5 * dt2 * a0
         # d_{i+1} = A⁻¹ (F_i − B d_i − D d_{i−1}), as stst.integrators.cdm_step
-        _matvec_into(B, cdm_d, w_b)
-        _matvec_into(D, cdm_d_prev, w_d)
+        matvec_into(B, cdm_d, w_b)
+        matvec_into(D, cdm_d_prev, w_d)
         for r in range(nd):
             rhs[r] = (f_vec[r] - w_b[r]) - w_d[r]
-        _matvec_into(A_inv, rhs, d_next)
+        matvec_into(A_inv, rhs, d_next)
         for r in range(nd):
             response[0, i, r] = cdm_d[r]
             response[1, i, r] = (d_next[r] - cdm_d_prev[r]) / two_dt
@@ -673,13 +638,13 @@ def _structure(k, a, sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, row, st, disp, 
     n = n_state // 2
     if st[S_SPEC_FIRST] == 0.0:
         a_prev = st[S_SPEC_A_PREV]
-        _matvec_into(phi_t, sx, swork)
+        matvec_into(phi_t, sx, swork)
         for r in range(n_state):
             sx[r] = (swork[r] + g0[r] * a_prev) + g1[r] * a
     st[S_SPEC_FIRST] = 0.0
     st[S_SPEC_A_PREV] = a
-    _matvec_into(mk_t, sx, w_k, 0)
-    _matvec_into(mc_t, sx, w_c, n)
+    matvec_into(mk_t, sx, w_k, 0)
+    matvec_into(mc_t, sx, w_c, n)
     shear = 0.0
     for r in range(n):
         disp[k, r] = sx[r]

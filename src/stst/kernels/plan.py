@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stst.forms import TankForm, why_not_compiled
 from stst.kernels import NoKernel
 
 __all__ = [
@@ -91,54 +92,13 @@ class SpecimenPlan:
     adopter: object = None
 
 
-def _unit_plan(unit, dt: float):
-    from stst.reference import StructureSpecimen
-    from stst.specimens import NSDTLD, CallableSpecimen, LinearOscillator, LinearTLD, RigidMass
-    from stst.specimens.base import foh_matrices
-
-    name = type(unit).__name__
-    empty = np.zeros(0)
-    if isinstance(unit, RigidMass):
-        return (np.zeros((0, 0)), empty, empty, empty, empty, (0.0, 0.0, unit.mass), None)
-    if isinstance(unit, NSDTLD):  # the rigid part and the equivalent TMD on the table
-        phi, g0, g1, row, wall, _, warn = _unit_plan(unit._tmd, dt)
-        return (phi, g0, g1, row, wall, (0.0, 0.0, unit._rigid_mass), warn)
-    if isinstance(unit, LinearTLD):
-        phi, g0, g1 = foh_matrices(unit._A, unit._B, dt)
-        limit = unit.max_wave_ratio * unit.tank.depth
-        return (
-            phi,
-            g0[:, 0],
-            g1[:, 0],
-            -unit._force_row,
-            unit._wall,
-            (0.0, 0.0, unit._rigid_mass),
-            (limit, unit),
-        )
-    if isinstance(unit, LinearOscillator):
-        if unit.attachment == "ground":
-            return (
-                np.zeros((0, 0)),
-                empty,
-                empty,
-                empty,
-                empty,
-                (unit.stiffness, unit.damping, unit.mass),
-                None,
-            )
-        A = np.array([[0.0, 1.0], [-unit.stiffness / unit.mass, -unit.damping / unit.mass]])
-        phi, g0, g1 = foh_matrices(A, [[0.0], [-1.0]], dt)
-        row = np.array([-unit.stiffness, -unit.damping])
-        return (phi, g0[:, 0], g1[:, 0], row, empty, (0.0, 0.0, 0.0), None)
-    if isinstance(unit, StructureSpecimen):
-        s = unit.structure
-        phi, g0, g1 = foh_matrices(unit._A, unit._B, dt)
-        n = s.n_dof
-        # F = ιᵀM (ẍ + ι a) with ẍ = −M⁻¹K x − M⁻¹C ẋ − ι a: F = −ιᵀK x − ιᵀC ẋ
-        row = np.concatenate([-(unit._row @ unit._Minv_K), -(unit._row @ unit._Minv_C)])
-        return (phi, g0[:, 0], g1[:, 0], row[: 2 * n], empty, (0.0, 0.0, 0.0), None)
-    why = "a Python callable" if isinstance(unit, CallableSpecimen) else "not a linear model"
-    raise NoKernel(f"the specimen {name} has no compiled kernel ({why})")
+def _form(block, method: str, what: str, *args):
+    """The compiled form ``block`` declares with ``method`` (:mod:`stst.forms`), or :class:`NoKernel` saying why it has none."""
+    declared = getattr(block, method, None)
+    if declared is None:
+        why = why_not_compiled(block)
+        raise NoKernel(f"the {what} {type(block).__name__} has no compiled kernel ({why})")
+    return declared(*args)
 
 
 def specimen_plan(specimen, dt: float) -> SpecimenPlan:
@@ -177,25 +137,32 @@ def specimen_plan(specimen, dt: float) -> SpecimenPlan:
     while isinstance(s, Replicated):
         n *= s.n
         s = s.specimen
-    from stst.specimens import MultimodalTLD, ShallowWaterTLD
-
-    if isinstance(s, ShallowWaterTLD):
-        return _shallow_water_plan(s, dt, factor, fmt, n)
-    if isinstance(s, MultimodalTLD):
-        return _multimodal_plan(s, dt, factor, fmt, n)
-    phi, g0, g1, row, wall, (dd, dv, da), warn = _unit_plan(s, dt)
-    wave_limit, warning = (math.inf, None) if warn is None else warn
-    params = np.array(
-        [dd, dv, da, float(n), *_table_params(fmt), factor, wave_limit, 0.0, *_amplitude_damping(s, dt)]
-    )
+    form = _form(s, "specimen_form", "specimen", dt)
+    composition = [float(n), *_table_params(fmt), factor]
+    empty = np.zeros(0)
+    if isinstance(form, TankForm):  # a nonlinear tank with its own kernel: its code, then its constants
+        params = np.array([0.0, 0.0, 0.0, *composition, math.inf, float(form.kernel), *form.constants])
+        return SpecimenPlan(
+            np.zeros((0, 0)),
+            empty,
+            empty,
+            empty,
+            empty,
+            params,
+            None,
+            form.state0,
+            form.work_size,
+            form.adopter,
+        )
+    params = np.array([*form.direct, *composition, form.wave_limit, 0.0, *form.amplitude_damping])
     return SpecimenPlan(
-        np.ascontiguousarray(phi, dtype=float),
-        np.ascontiguousarray(g0, dtype=float),
-        np.ascontiguousarray(g1, dtype=float),
-        np.ascontiguousarray(row, dtype=float),
-        np.ascontiguousarray(wall, dtype=float),
+        np.ascontiguousarray(form.phi, dtype=float),
+        np.ascontiguousarray(form.g0, dtype=float),
+        np.ascontiguousarray(form.g1, dtype=float),
+        np.ascontiguousarray(form.row, dtype=float),
+        np.ascontiguousarray(form.wall, dtype=float),
         params,
-        warning,
+        form.warns,
     )
 
 
@@ -213,16 +180,6 @@ def _measurement_table(specimen):
     return factor, None, s
 
 
-def _amplitude_damping(unit, dt: float) -> tuple[float, ...]:
-    """ν c_1 (0 for none), ω_1, dt, m_1, h of a linear tank's amplitude-dependent first-mode damping."""
-    from stst.specimens import LinearTLD
-
-    if not isinstance(unit, LinearTLD) or unit.amplitude_damping == 0.0:
-        return (0.0, 0.0, 0.0, 0.0, 0.0)
-    coefficient = unit.amplitude_damping * unit._wall[0]
-    return (coefficient, float(unit.omegas[0]), dt, float(unit._modal_masses[0]), unit.tank.depth)
-
-
 def _table_params(fmt) -> tuple[float, ...]:
     """has_fmt, plate_and_shells, sensor_scale, subtracted, bias, shell_true of a measurement table."""
     if fmt is None:
@@ -230,52 +187,6 @@ def _table_params(fmt) -> tuple[float, ...]:
     subtracted = fmt.m_top_estimate + (fmt.shell_mass if fmt.subtract_shells else 0.0)
     shell_true = 0.0 if fmt.subtract_shells else fmt.shell_mass
     return (1.0, fmt.m_top + fmt.shell_mass, fmt.sensor_scale, subtracted, fmt.accel_bias, shell_true)
-
-
-def _shallow_water_plan(unit, dt: float, factor: float, fmt, n: int) -> SpecimenPlan:
-    """The shallow-water tank: its constants after the 13 composition parameters, its state (η, u, g, λ)."""
-    limit = unit.max_dt()
-    if dt > limit:  # the same refusal as ShallowWaterTLD.reset
-        unit.reset(dt)
-    tank, cells = unit.tank, unit.n_cells
-    h = tank.depth
-    constants = (
-        h,
-        tank.gravity,
-        unit.dx,
-        unit.sigma,
-        unit.breaking_threshold * h,
-        tank.gravity * unit.breaking_frequency_factor**2,
-        unit._lambda_0 * h,
-        unit.breaking_damping * unit.omega_1,
-        unit.breaking_frequency_factor * unit.celerity,
-        float(unit.substeps),
-        dt,
-        tank.density * tank.width,
-        float(cells),
-    )
-    params = np.array([0.0, 0.0, 0.0, float(n), *_table_params(fmt), factor, math.inf, 1.0, *constants])
-    state0 = np.zeros(4 * cells - 1)
-    state0[2 * cells + 1 : 3 * cells] = tank.gravity
-    state0[3 * cells :] = unit._lambda_0
-    empty = np.zeros(0)
-    return SpecimenPlan(np.zeros((0, 0)), empty, empty, empty, empty, params, None, state0)
-
-
-def _multimodal_plan(unit, dt: float, factor: float, fmt, n: int) -> SpecimenPlan:
-    """The multimodal tank: the constants of its kernel after the 13 composition parameters, its state."""
-    from stst.specimens import tld_multimodal_kernel as kernel
-
-    if dt > unit.max_dt():  # the same refusal as MultimodalTLD.reset
-        unit.reset(dt)
-    constants = unit._kernel_constants(dt)
-    params = np.array([0.0, 0.0, 0.0, float(n), *_table_params(fmt), factor, math.inf, 2.0, *constants])
-    modes = unit.modes.size
-    state0 = np.array(kernel.initial_state(modes))
-    empty = np.zeros(0)
-    return SpecimenPlan(
-        np.zeros((0, 0)), empty, empty, empty, empty, params, None, state0, kernel.work_size(modes), unit
-    )
 
 
 @dataclass(frozen=True)
@@ -324,23 +235,21 @@ def table_plan(table) -> TablePlan:
     >>> plan.ad.shape, float(plan.params[0])
     ((3, 3), inf)
     """
-    from stst.units import m_to_mm
-
-    stroke = math.inf if table.stroke_limit_m is None else m_to_mm(table.stroke_limit_m)
+    form = _form(table, "table_form", "table")
     params = np.array(
         [
-            _or_inf(table.command_limit_v),
-            table.command_resolution_v,
-            float(table.delay_samples),
-            _or_inf(table._flow_limit_v),
-            stroke,
+            form.command_limit_v,
+            form.command_resolution_v,
+            float(form.delay_samples),
+            form.flow_limit_v,
+            form.stroke_mm,
         ]
     )
     return TablePlan(
-        np.ascontiguousarray(table._ad),
-        np.ascontiguousarray(table._bd),
-        np.ascontiguousarray(table._c[2]),
-        float(table._d[2, 1]),
+        np.ascontiguousarray(form.ad),
+        np.ascontiguousarray(form.bd),
+        np.ascontiguousarray(form.acceleration_row),
+        form.load_gain,
         params,
     )
 
@@ -515,14 +424,11 @@ def controller_plan(controller) -> tuple[int, np.ndarray]:
     >>> kind, params.size
     (1, 7)
     """
-    from stst.control import PIDController, TVCController
-
-    if isinstance(controller, PIDController):
-        params = [controller.gains.kp, controller._ki_dt, controller._filt_a, controller._filt_b]
-        return 0, np.array([*params, controller._limit, controller.gains.kvff])
-    if isinstance(controller, TVCController):
-        return 1, np.array([*controller._row, controller._limit])
-    raise NoKernel(f"the controller {type(controller).__name__} has no compiled kernel")
+    declared = getattr(controller, "controller_form", None)
+    if declared is None:
+        raise NoKernel(f"the controller {type(controller).__name__} has no compiled kernel")
+    form = declared()
+    return form.kind, np.ascontiguousarray(form.params, dtype=float)
 
 
 def limits_plan(limits) -> tuple[bool, np.ndarray]:

@@ -40,9 +40,7 @@ __all__ = ["OBSERVED_CHUNK_S", "check_compilable", "run_compiled", "ground_at"]
 
 
 def _plans(test):
-    from stst.integrators import CentralDifference
-
-    if not isinstance(test.integrator, CentralDifference):
+    if getattr(test.integrator, "integrator_form", None) is None:
         raise NoKernel(f"the integrator {type(test.integrator).__name__} has no compiled kernel")
     if test.compensation is not None:
         raise NoKernel(f"the compensation {type(test.compensation.block).__name__} has no compiled kernel")
@@ -193,7 +191,8 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         sx = spec.state0.copy()
     swork = np.zeros_like(sx) if spec.work_size is None else np.zeros(spec.work_size)
     # the kernels take the transposes, so that the products run down contiguous columns
-    A_inv, B, D = (np.ascontiguousarray(m.T) for m in (cdm._A_inv, cdm._B, cdm._D))
+    form = cdm.integrator_form()
+    A_inv, B, D = (np.ascontiguousarray(m.T) for m in (form.a_inv, form.b, form.d))
     ad_t = np.ascontiguousarray(ad.T)
     columns = scipy.sparse.csc_array(spec.phi) if spec.phi.size else scipy.sparse.csc_array((0, 0))
     phi_t = (columns.indptr.astype(np.int64), columns.indices.astype(np.int64), columns.data.astype(float))
@@ -208,7 +207,7 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         status = loop.run_steps(
             i0, i1, steps, n, dt, fs, test.ideal, differenced, PROFILES.index(test.profile),
             test.latency_samples, test.lead_s,
-            A_inv, B, D, M, K, cdm._Mi, cdm._e, structure.interface_dof,
+            A_inv, B, D, M, K, form.m_influence, form.interface, structure.interface_dof,
             cdm_d, cdm_d_prev,
             g_a, g_v, g_d, c_a, c_v, c_d, ag_slow,
             ckind, cparams, ad_t, bd, row_a, load_gain, tparams, line, x,
@@ -284,7 +283,7 @@ def _hand_back(spec, sx: np.ndarray, st: np.ndarray, dt: float) -> None:
     from stst.kernels import loop
 
     if spec.adopter is not None:
-        spec.adopter._adopt(dt, sx, float(st[loop.S_SPEC_A_PREV]), stacklevel=5)
+        spec.adopter.adopt(dt, sx, float(st[loop.S_SPEC_A_PREV]), stacklevel=5)
     if st[loop.S_ERROR] != 0.0:
         _raise_specimen_error(st, dt, spec.adopter)
 
@@ -295,7 +294,7 @@ def _raise_specimen_error(st: np.ndarray, dt: float, adopter) -> None:
     from stst.kernels import loop
 
     if st[loop.S_ERROR] == 3.0:
-        raise adopter._divergence(float(st[loop.S_ERROR_VALUE]))
+        raise adopter.divergence(float(st[loop.S_ERROR_VALUE]))
     if st[loop.S_ERROR] == 1.0:
         raise StabilityError("table motion", "a free surface above the tank bottom", Described("a dry cell"))
     courant = float(st[loop.S_ERROR_VALUE])

@@ -99,9 +99,10 @@ def run_stt_compiled(specimen, table, controller, arrays: tuple, progress=None):
     ckind, cparams = controller_plan(controller)
     sensors = sensor_plan(table, None, total)
     ad_t, bd = np.ascontiguousarray(tplan.ad.T), tplan.bd
-    phi_t = np.ascontiguousarray(specimen._phi.T)
-    mk_t, mc_t = (np.ascontiguousarray(m.T) for m in (specimen._Minv_K, specimen._Minv_C))
-    infl, row = np.ascontiguousarray(specimen.structure.influence, dtype=float), specimen._row
+    form = specimen.structure_form(1.0 / fs)  # the rate it was reset at
+    phi_t = np.ascontiguousarray(form.phi.T)
+    mk_t, mc_t = (np.ascontiguousarray(m.T) for m in (form.minv_k, form.minv_c))
+    infl, row = np.ascontiguousarray(form.influence, dtype=float), form.mass_row
     limits = getattr(table, "limits", None)
     watched, bounds = limits_plan(limits)
     st = np.zeros(loop.STATE_SIZE)
@@ -114,7 +115,7 @@ def run_stt_compiled(specimen, table, controller, arrays: tuple, progress=None):
     n = sx.size // 2
     scratch = (np.zeros(n), np.zeros(n), np.zeros(x.size))
     table_args = (ckind, cparams, ad_t, bd, tplan.acceleration_row, tplan.load_gain, tplan.params, line, x)
-    g0, g1 = (np.ascontiguousarray(g) for g in (specimen._g0, specimen._g1))
+    g0, g1 = (np.ascontiguousarray(g) for g in (form.g0, form.g1))
     structure_args = (sx, swork, phi_t, g0, g1, mk_t, mc_t, infl, np.ascontiguousarray(row))
     chunk = max(1, round(fs))
     k0, status = 0, loop.STATUS_OK

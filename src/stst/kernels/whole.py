@@ -32,7 +32,7 @@ Linear tank constants ``c`` (indices ``L_*``; built by
 :func:`stst.monolithic.linear_tld_ode`'s adapter): the number of modes ``m``,
 the rigid mass m_0, the amplitude-damping gain and ω_1, m_1; from
 :data:`L_ROWS` on ω_j², 2ζ_jω_j and m_j over the modes. A multimodal tank's
-constants are :meth:`MultimodalTLD._kernel_constants
+constants are :meth:`MultimodalTLD.kernel_constants
 <stst.specimens.MultimodalTLD>`.
 
 Outputs of :func:`run`, flat and row by row: ``states`` the state y at every
@@ -153,7 +153,7 @@ def tank(kind: int, c, x, a: float, out) -> float:
     >>> from stst.specimens import MultimodalTLD, paper_tank
     >>> tld = MultimodalTLD(paper_tank(), n_modes=2)
     >>> out = [0.0] * 6
-    >>> round(tank(MULTIMODAL, tld._kernel_constants(0.001), [0.0] * 6, 1.0, out), 3), round(out[3], 4)
+    >>> round(tank(MULTIMODAL, tld.kernel_constants(0.001), [0.0] * 6, 1.0, out), 3), round(out[3], 4)
     (1.004, 1.1262)
     """
     if kind == MULTIMODAL:

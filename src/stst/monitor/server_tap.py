@@ -291,15 +291,15 @@ class ServerTap:
         server = self.server
         if summary is None:
             counts, other = server.counters()
-            late_arrivals, late = server._late_arrivals, self._late
+            late_arrivals, late = server.late_arrivals, self._late
             lateness = _percentiles(self._lateness)
-            served = _percentiles(server._served[-self._steps_keep :])
+            served = _percentiles(server.served_s[-self._steps_keep :])
             span = f"last {WINDOW_S:g} s"
         else:
             counts, other = summary.get("counters"), summary.get("counters_other") or {}
             late_arrivals, late = summary.get("late_arrivals", 0), summary.get("late_samples", 0)
             lateness = summary.get("lateness_p50_s"), summary.get("lateness_p99_s")
-            served = _percentiles(server._served)
+            served = _percentiles(server.served_s)
             span = "session"
         others = _counts(other) if any(other.values()) else "none"
         return (
@@ -321,7 +321,7 @@ class ServerTap:
         status = server.status if summary is None else summary.get("status")
         if summary is not None or status in ("ok", "diverged"):
             return "off (no session)" if status == "no session" else f"off (session {status})"
-        if server._last_target is None:
+        if server.last_target_ns is None:
             return f"armed, {server.watchdog_s:.3f} s; waiting for the first TARGET"
-        ago = (time.perf_counter_ns() - server._last_target) / 1e6
+        ago = (time.perf_counter_ns() - server.last_target_ns) / 1e6
         return f"armed, {server.watchdog_s:.3f} s; last TARGET {ago:.1f} ms ago"

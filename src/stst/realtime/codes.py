@@ -29,6 +29,8 @@ __all__ = [
     "TripReason",
     "AbortReason",
     "TargetFlags",
+    "FLAG_MEANINGS",
+    "CodeEnum",
 ]
 
 
@@ -79,19 +81,33 @@ class Kind(IntEnum):
     BYE = 7
 
 
-class _Code(IntEnum):
-    """An IntEnum whose members carry a one-line ``meaning`` (shown in the protocol document)."""
+class CodeEnum(IntEnum):
+    """An IntEnum whose members carry a one-line ``meaning`` (shown in the protocol document).
+
+    The base of the code enums (:class:`Profile`, :class:`WelcomeStatus`,
+    :class:`ServerState`, :class:`TripReason`, :class:`AbortReason`): each
+    member is written ``NAME = value, "meaning"``.
+
+    Examples
+    --------
+    >>> issubclass(TripReason, CodeEnum), Profile.HOLD.meaning
+    (True, 'd_next at once, held for the step; uses d_next')
+    >>> class Light(CodeEnum):
+    ...     RED = 1, "stop"
+    >>> Light(1), Light.RED.meaning
+    (<Light.RED: 1>, 'stop')
+    """
 
     meaning: str
 
-    def __new__(cls, value: int, meaning: str) -> _Code:
+    def __new__(cls, value: int, meaning: str) -> CodeEnum:
         member = int.__new__(cls, value)
         member._value_ = value
         member.meaning = meaning
         return member
 
 
-class Profile(_Code):
+class Profile(CodeEnum):
     """The intra-step command profile of HELLO's ``profile`` (the names of :data:`stst.profiles.PROFILES`).
 
     Examples
@@ -106,7 +122,7 @@ class Profile(_Code):
     HOLD = 4, "d_next at once, held for the step; uses d_next"
 
 
-class WelcomeStatus(_Code):
+class WelcomeStatus(CodeEnum):
     """WELCOME's ``status``: whether the server accepts the client's HELLO, and if not, why.
 
     Examples
@@ -127,7 +143,7 @@ class WelcomeStatus(_Code):
     )
 
 
-class ServerState(_Code):
+class ServerState(CodeEnum):
     """REPLY's ``state``: what the server is doing.
 
     Examples
@@ -143,7 +159,7 @@ class ServerState(_Code):
     AT_REST = 4, "at rest after a ramp or at the end of the test; targets are ignored"
 
 
-class TripReason(_Code):
+class TripReason(CodeEnum):
     """Why the server's interlock tripped (REPLY's ``trip_reason``, TRIP's ``reason``).
 
     The first four are the limits of :data:`stst.envelope.LIMIT_NAMES`, in
@@ -178,7 +194,7 @@ class TripReason(_Code):
     )
 
 
-class AbortReason(_Code):
+class AbortReason(CodeEnum):
     """ABORT's ``reason``: why the client stops the test.
 
     Examples
@@ -206,4 +222,5 @@ class TargetFlags(IntFlag):
     A_PREV_VALID = 1
 
 
-_FLAG_MEANINGS = {TargetFlags.A_PREV_VALID: "a_prev_m_s2 holds a_i-1 (clear at the first step)"}
+FLAG_MEANINGS = {TargetFlags.A_PREV_VALID: "a_prev_m_s2 holds a_i-1 (clear at the first step)"}
+"""The meaning of each :class:`TargetFlags` bit (shown in the protocol document)."""

@@ -14,18 +14,18 @@ from __future__ import annotations
 from typing import Any
 
 from stst.realtime.codes import (
-    _FLAG_MEANINGS,
+    FLAG_MEANINGS,
     TAG_SIZE,
     AbortReason,
+    CodeEnum,
     Profile,
     ServerState,
     TargetFlags,
     TripReason,
     WelcomeStatus,
-    _Code,
 )
 from stst.realtime.layout import HEADER_FIELDS, HEADER_SIZE, OPENING, PAYLOADS, Field
-from stst.realtime.protocol import ProtocolError, _framed
+from stst.realtime.protocol import ProtocolError, framed_header
 
 __all__ = [
     "annotate",
@@ -74,7 +74,7 @@ def annotate(datagram: bytes | bytearray | memoryview) -> str:
       32  4d 79 fe 23 1f 52 df 2c 06 ee 27 74 6a 4b ec ec  tag = HMAC-SHA256(key, client_nonce ‖ server_nonce ‖ bytes 0-31)
     """
     data = bytes(memoryview(datagram))
-    header = _framed(data)
+    header = framed_header(data)
     if header[2] not in PAYLOADS or header[5] != PAYLOADS[header[2]].size:
         raise ProtocolError("malformed", f"kind {header[2]} with a {header[5]}-byte payload")
     payload = PAYLOADS[header[2]]
@@ -115,7 +115,7 @@ def _field_table(
     return rows
 
 
-def _code_table(codes: type[_Code]) -> list[str]:
+def _code_table(codes: type[CodeEnum]) -> list[str]:
     rows = [f"#### {codes.__name__}", "", "| code | name | meaning |", "|---:|---|---|"]
     return rows + [f"| {int(c)} | `{c.name}` | {_cell(c.meaning)} |" for c in codes] + [""]
 
@@ -145,6 +145,6 @@ def layout_markdown() -> str:
         rows += _code_table(codes)
     rows += ["#### TargetFlags", "", "| bit | mask | name | meaning |", "|---:|---:|---|---|"]
     rows += [
-        f"| {int(b).bit_length() - 1} | {int(b):#x} | `{b.name}` | {_FLAG_MEANINGS[b]} |" for b in TargetFlags
+        f"| {int(b).bit_length() - 1} | {int(b):#x} | `{b.name}` | {FLAG_MEANINGS[b]} |" for b in TargetFlags
     ]
     return "\n".join(rows) + "\n"

@@ -103,6 +103,7 @@ __all__ = [
     "new_nonce",
     "encode",
     "decode",
+    "framed_header",
     "Sender",
     "Receiver",
     "config_digest",
@@ -333,7 +334,41 @@ def encode(
     return body + _tag(key, binding, body)
 
 
-def _framed(data: bytes) -> tuple:
+def framed_header(data: bytes) -> tuple:
+    """The header of a datagram whose framing is sound: its length, magic and payload length.
+
+    Only the framing that locates the tag is checked; nothing in the header
+    is trusted yet (the tag, the version and the payload are checked by
+    :func:`decode`).
+
+    Parameters
+    ----------
+    data : bytes
+        The whole datagram.
+
+    Returns
+    -------
+    tuple
+        The header's fields (:data:`stst.realtime.layout.HEADER_FIELDS`):
+        magic, version, kind, seq, timestamp, payload length.
+
+    Raises
+    ------
+    ProtocolError
+        ``malformed``: a datagram too short or too long, a bad magic, or a
+        payload length other than the datagram's.
+
+    Examples
+    --------
+    >>> session = Session(bytes(16), bytes(16))
+    >>> datagram = encode(Kind.BYE, {"steps": 7}, seq=1, key=bytes(16), timestamp=0.0, session=session)
+    >>> framed_header(datagram)
+    (b'STST', 2, 7, 1, 0.0, 4)
+    >>> framed_header(datagram + b"x")
+    Traceback (most recent call last):
+    ...
+    stst.realtime.protocol.ProtocolError: malformed: payload length 4 in a 65-byte datagram
+    """
     if not HEADER_SIZE + TAG_SIZE <= len(data) <= MAX_DATAGRAM_BYTES:
         detail = f"{len(data)} bytes, not {HEADER_SIZE + TAG_SIZE} to {MAX_DATAGRAM_BYTES}"
         raise ProtocolError("malformed", detail)
@@ -385,7 +420,7 @@ def decode(datagram: bytes | bytearray | memoryview, key: bytes, session: Sessio
     data = bytes(memoryview(datagram))
     # Before the tag is checked nothing is trusted: only the framing that locates the tag is read,
     # and the kind, which says whether the session's nonces are under the tag.
-    _, version, code, seq, timestamp, length = _framed(data)
+    _, version, code, seq, timestamp, length = framed_header(data)
     if code in OPENING:
         binding = b""
     elif session is None:

@@ -109,7 +109,7 @@ from typing import Any
 import numpy as np
 
 from stst.errors import Described, ParameterError, check_choice, check_positive
-from stst.results import Result, SignalGroup, _json_default
+from stst.results import Result, SignalGroup, json_default
 
 __all__ = [
     "LogGroup",
@@ -287,7 +287,7 @@ def _text(name: str, value: Any) -> str:
 
 def _json(name: str, value: Any) -> str:
     try:
-        return json.dumps(value, default=_json_default)
+        return json.dumps(value, default=json_default)
     except (TypeError, ValueError) as err:
         raise ParameterError(name, "JSON-serialisable values", Described(str(err))) from None
 

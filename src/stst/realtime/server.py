@@ -306,6 +306,25 @@ class TableServer:
         """How many senders the server keeps a receiver for now: at most :data:`MAX_PEERS`."""
         return len(self._peers)
 
+    @property
+    def last_target_ns(self) -> int | None:
+        """When the last valid TARGET came (:func:`time.perf_counter_ns`), or ``None`` before the first."""
+        return self._last_target
+
+    @property
+    def late_arrivals(self) -> int:
+        """How many TARGETs so far came more than one period later than their schedule (the earliest one sets it)."""
+        return self._late_arrivals
+
+    @property
+    def served_s(self) -> list[float]:
+        """Per step so far: the server's time from a TARGET's arrival to its REPLY [s].
+
+        The server's own list, not a copy, so that reading it (or its last values) per frame stays
+        cheap: do not modify it.
+        """
+        return self._served
+
     def close(self) -> None:
         """Close the socket (and the log, if :meth:`serve` did not)."""
         if self._log is not None and not self._log.closed:

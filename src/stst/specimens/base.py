@@ -44,6 +44,7 @@ import numpy as np
 
 from stst.discretise import foh_matrices  # re-exported: the FOH lives in stst.discretise
 from stst.errors import Described, ParameterError, check_finite_array, check_positive
+from stst.forms import UnitForm
 
 __all__ = [
     "ModelValidityWarning",
@@ -55,6 +56,7 @@ __all__ = [
     "Assembly",
     "foh_matrices",
     "run_specimen",
+    "check_specimen",
 ]
 
 
@@ -151,6 +153,16 @@ class RigidMass(Specimen):
         """Return ``m·a`` [N] (see :meth:`Specimen.step`)."""
         return self._mass * a
 
+    def specimen_form(self, dt: float) -> UnitForm:
+        """No state, F = m a (:class:`~stst.forms.UnitForm`).
+
+        Examples
+        --------
+        >>> RigidMass(2.0).specimen_form(0.01).direct
+        (0.0, 0.0, 2.0)
+        """
+        return UnitForm(direct=(0.0, 0.0, self._mass))
+
 
 class CallableSpecimen(Specimen):
     """A user-defined specimen from a Python callable ``force(t, d, v, a) -> float``.
@@ -172,6 +184,8 @@ class CallableSpecimen(Specimen):
     >>> s.step(0.01, 0.0, 1.0), s.step(0.0, 0.0, 0.0)
     (3.0, 0.0)
     """
+
+    not_compiled_because = "a Python callable"
 
     def __init__(self, force: Callable[[float, float, float, float], float], *, mass: float):
         if not callable(force):
@@ -200,7 +214,35 @@ class CallableSpecimen(Specimen):
         return force
 
 
-def _check_specimen(name: str, specimen: object) -> Specimen:
+def check_specimen(name: str, specimen: object) -> Specimen:
+    """Refuse anything but a :class:`Specimen`.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    specimen : object
+
+    Returns
+    -------
+    Specimen
+        ``specimen`` itself.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``name`` and the type given.
+
+    Examples
+    --------
+    >>> m = RigidMass(3.0)
+    >>> check_specimen("unit", m) is m
+    True
+    >>> check_specimen("unit", 3.0)
+    Traceback (most recent call last):
+    ...
+    stst.errors.ParameterError: unit: expected a Specimen, got float
+    """
     if not isinstance(specimen, Specimen):
         raise ParameterError(name, "a Specimen", Described(type(specimen).__name__))
     return specimen
@@ -226,7 +268,7 @@ class Replicated(Specimen):
     """
 
     def __init__(self, specimen: Specimen, n: int):
-        self.specimen = _check_specimen("specimen", specimen)
+        self.specimen = check_specimen("specimen", specimen)
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ParameterError("n", "an integer >= 1", n)
         self.n = int(n)
@@ -268,7 +310,7 @@ class Scaled(Specimen):
     """
 
     def __init__(self, specimen: Specimen, factor: float):
-        self.specimen = _check_specimen("specimen", specimen)
+        self.specimen = check_specimen("specimen", specimen)
         self.factor = check_positive("factor", factor)
 
     @property
@@ -306,7 +348,7 @@ class Assembly(Specimen):
         parts = list(specimens)
         if not parts:
             raise ParameterError("specimens", "at least one Specimen", Described("an empty sequence"))
-        self.specimens = [_check_specimen(f"specimens[{i}]", s) for i, s in enumerate(parts)]
+        self.specimens = [check_specimen(f"specimens[{i}]", s) for i, s in enumerate(parts)]
 
     @property
     def mass(self) -> float:
@@ -352,7 +394,7 @@ def run_specimen(
     >>> run_specimen(RigidMass(2.0), 0.1, [0, 0], [0, 0], [1.0, -1.0])
     array([ 2., -2.])
     """
-    _check_specimen("specimen", specimen)
+    check_specimen("specimen", specimen)
     d = check_finite_array("displacement", displacement, ndim=1)
     v = check_finite_array("velocity", velocity, shape=d.shape)
     a = check_finite_array("acceleration", acceleration, shape=d.shape)

@@ -32,6 +32,7 @@ import numpy as np
 
 from stst.arith import foh_update
 from stst.errors import check_choice, check_nonnegative, check_positive
+from stst.forms import UnitForm
 from stst.specimens.base import Specimen, foh_matrices
 
 __all__ = ["LinearOscillator", "vrths_specimen"]
@@ -83,6 +84,21 @@ class LinearOscillator(Specimen):
     def damping_ratio(self) -> float:
         """``c / (2 √(k m))``."""
         return self.damping / (2.0 * math.sqrt(self.stiffness * self._mass))
+
+    def specimen_form(self, dt: float) -> UnitForm:
+        """Stateless on the ground (F = k d + c v + m a), else its exact FOH step (:class:`~stst.forms.UnitForm`).
+
+        Examples
+        --------
+        >>> LinearOscillator(2.0, 800.0, 4.0).specimen_form(0.001).phi.shape
+        (2, 2)
+        """
+        if self.attachment == "ground":
+            return UnitForm(direct=(self.stiffness, self.damping, self.mass))
+        A = np.array([[0.0, 1.0], [-self.stiffness / self.mass, -self.damping / self.mass]])
+        phi, g0, g1 = foh_matrices(A, [[0.0], [-1.0]], dt)
+        row = np.array([-self.stiffness, -self.damping])
+        return UnitForm(direct=(0.0, 0.0, 0.0), phi=phi, g0=g0[:, 0], g1=g1[:, 0], row=row)
 
     def reset(self, dt: float) -> None:
         """Precompute the exact FOH step (``"table"``) and put the mass at rest."""

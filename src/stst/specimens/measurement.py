@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from stst.errors import ParameterError, check_nonnegative, check_positive
-from stst.specimens.base import Replicated, Scaled, Specimen, _check_specimen
+from stst.specimens.base import Replicated, Scaled, Specimen, check_specimen
 from stst.specimens.tank import paper_tank
 from stst.specimens.tld_linear import LinearTLD
 from stst.table import quantise
@@ -135,7 +135,7 @@ class ForceMeasurementTable(Specimen):
         force_resolution: float = 0.0,
         rng: np.random.Generator | None = None,
     ):
-        self.specimen = _check_specimen("specimen", specimen)
+        self.specimen = check_specimen("specimen", specimen)
         self.m_top = check_nonnegative("m_top", m_top)
         self.shell_mass = check_nonnegative("shell_mass", shell_mass)
         self.accel_noise_std = check_nonnegative("accel_noise_std", accel_noise_std)
@@ -220,7 +220,7 @@ def paper_measurement_table(unit: Specimen | None = None, **options: Any) -> Sca
     """
     if unit is None:
         unit = LinearTLD(paper_tank())
-    _check_specimen("unit", unit)
+    check_specimen("unit", unit)
     options.setdefault("m_top", PAPER_TOP_MASS)
     options.setdefault("shell_mass", 4 * PAPER_SHELL_MASS)
     return Scaled(ForceMeasurementTable(Replicated(unit, 4), **options), 6)

@@ -45,6 +45,7 @@ import numpy as np
 
 from stst.arith import dot, foh_update
 from stst.errors import ParameterError, check_finite_array, check_nonnegative, check_positive
+from stst.forms import UnitForm
 from stst.specimens.base import ModelValidityWarning, Specimen, foh_matrices
 from stst.specimens.tank import Tank, force_ratio, wall_elevation_factors
 
@@ -142,6 +143,39 @@ class LinearTLD(Specimen):
         numpy.ndarray of complex
         """
         return force_ratio(frequency, self.mass_fractions, self.omegas, self.damping_ratios)
+
+    def specimen_form(self, dt: float) -> UnitForm:
+        """The modes' exact FOH step at ``dt`` and the force and wall rows (:class:`~stst.forms.UnitForm`).
+
+        Examples
+        --------
+        >>> from stst.specimens import paper_tank
+        >>> form = LinearTLD(paper_tank(), n_modes=3).specimen_form(1 / 2048)
+        >>> form.phi.shape, form.wall.size
+        ((6, 6), 3)
+        """
+        phi, g0, g1 = foh_matrices(self._A, self._B, dt)
+        amplitude = (0.0, 0.0, 0.0, 0.0, 0.0)
+        if self.amplitude_damping != 0.0:
+            coefficient = self.amplitude_damping * self._wall[0]
+            amplitude = (
+                coefficient,
+                float(self.omegas[0]),
+                dt,
+                float(self._modal_masses[0]),
+                self.tank.depth,
+            )
+        return UnitForm(
+            direct=(0.0, 0.0, self._rigid_mass),
+            phi=phi,
+            g0=g0[:, 0],
+            g1=g1[:, 0],
+            row=-self._force_row,
+            wall=self._wall,
+            wave_limit=self.max_wave_ratio * self.tank.depth,
+            warns=self,
+            amplitude_damping=amplitude,
+        )
 
     def reset(self, dt: float) -> None:
         """Precompute the exact FOH step for ``dt`` and put the water at rest."""

@@ -122,6 +122,7 @@ from stst.errors import (
     check_nonnegative,
     check_positive,
 )
+from stst.forms import TankForm
 from stst.specimens import tld_multimodal_kernel as kernel
 from stst.specimens.base import ModelValidityWarning, Specimen
 from stst.specimens.tank import Tank, force_ratio, standing_wave_damping
@@ -282,8 +283,16 @@ class MultimodalTLD(Specimen):
             *p[lin].tolist(),
         ]
 
-    def _kernel_constants(self, dt: float) -> list[float]:
-        """The constants of :mod:`~stst.specimens.tld_multimodal_kernel` at the sample period ``dt``."""
+    def kernel_constants(self, dt: float) -> list[float]:
+        """The constants of :mod:`~stst.specimens.tld_multimodal_kernel` at the sample period ``dt``.
+
+        Examples
+        --------
+        >>> from stst.specimens import paper_tank
+        >>> constants = MultimodalTLD(paper_tank()).kernel_constants(1 / 2048)
+        >>> constants[kernel.C_DT] == 1 / 2048
+        True
+        """
         constants = list(self._c)
         constants[kernel.C_DT] = dt
         return constants
@@ -451,6 +460,24 @@ class MultimodalTLD(Specimen):
     def _record(self, item: int) -> float:
         return self._s[2 * self.modes.size + item]
 
+    def specimen_form(self, dt: float) -> TankForm:
+        """The multimodal kernel's constants at ``dt``, its state at rest; the tank adopts the run (:class:`~stst.forms.TankForm`).
+
+        Raises the refusal of :meth:`reset` when ``dt`` exceeds :meth:`max_dt`.
+
+        Examples
+        --------
+        >>> from stst.specimens import paper_tank
+        >>> form = MultimodalTLD(paper_tank()).specimen_form(1 / 2048)
+        >>> form.kernel, form.adopter is not None
+        (2, True)
+        """
+        if dt > self.max_dt():  # the same refusal as reset
+            self.reset(dt)
+        modes = self.modes.size
+        state0 = np.array(kernel.initial_state(modes))
+        return TankForm(2, tuple(self.kernel_constants(dt)), state0, kernel.work_size(modes), self)
+
     def reset(self, dt: float) -> None:
         """Set ``dt``, check the RK4 step and put the water at rest.
 
@@ -465,7 +492,7 @@ class MultimodalTLD(Specimen):
                 "dt", f"a sample period <= {self.max_dt():.4g} s (σ_max dt/substeps <= 2; raise substeps)", dt
             )
         n = self.modes.size
-        self._c = self._kernel_constants(self.dt)
+        self._c = self.kernel_constants(self.dt)
         self._s = kernel.initial_state(n)  # [β, β̇] and the run's record
         self._w = [0.0] * kernel.work_size(n)
         self._a_prev: float | None = None
@@ -486,10 +513,10 @@ class MultimodalTLD(Specimen):
         if seen:
             self._warn(seen, stacklevel=3)
         if not math.isfinite(force):
-            raise self._divergence(a)
+            raise self.divergence(a)
         return force
 
-    def _divergence(self, a: float) -> StabilityError:
+    def divergence(self, a: float) -> StabilityError:
         """The refusal of :meth:`step` at the table acceleration ``a`` (raised by the compiled loop too)."""
         return StabilityError(
             "a",
@@ -521,7 +548,7 @@ class MultimodalTLD(Specimen):
         for message in messages:
             warnings.warn(f"MultimodalTLD: {message}", ModelValidityWarning, stacklevel=stacklevel)
 
-    def _adopt(self, dt: float, state: np.ndarray, a_prev: float, stacklevel: int) -> None:
+    def adopt(self, dt: float, state: np.ndarray, a_prev: float, stacklevel: int) -> None:
         """Take the state and record of a run of the compiled loop, and warn as :meth:`step` would have.
 
         After it the tank is as :meth:`step` would have left it (:attr:`state`, the

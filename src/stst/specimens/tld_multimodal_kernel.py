@@ -34,7 +34,7 @@ Three samples of the paper's tank, by hand and by its step:
 >>> tld = MultimodalTLD(paper_tank())
 >>> tld.reset(1 / 2048)
 >>> n = tld.modes.size
->>> c, s, w = tld._kernel_constants(1 / 2048), initial_state(n), [0.0] * work_size(n)
+>>> c, s, w = tld.kernel_constants(1 / 2048), initial_state(n), [0.0] * work_size(n)
 >>> accelerations = [1.0, 2.0, 0.5]
 >>> by_hand = [sample(c, s, w, a_prev, a, k == 0)[0]
 ...            for k, (a_prev, a) in enumerate(zip([0.0, *accelerations], accelerations))]

@@ -33,12 +33,14 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
 import numpy as np
 
 from stst.errors import Described, ParameterError, check_choice, check_finite_array, check_positive
+from stst.forms import UnitForm
 from stst.specimens.base import ModelValidityWarning, Specimen
 from stst.specimens.linear import LinearOscillator
 from stst.specimens.tank import Tank, force_ratio
@@ -146,6 +148,17 @@ class NSDTLD(Specimen):
         """
         mu = self.effective_mass / self.tank.water_mass
         return force_ratio(frequency, [mu], [self.omega], [self.damping_ratio])
+
+    def specimen_form(self, dt: float) -> UnitForm:
+        """The equivalent TMD's form, with the rigid part of the water on the table (:class:`~stst.forms.UnitForm`).
+
+        Examples
+        --------
+        >>> from stst.specimens import paper_tank
+        >>> NSDTLD(paper_tank(), amplitude=0.01).specimen_form(1 / 2048).phi.shape
+        (2, 2)
+        """
+        return dataclasses.replace(self._tmd.specimen_form(dt), direct=(0.0, 0.0, self._rigid_mass))
 
     def reset(self, dt: float) -> None:
         """Precompute the exact FOH step and put the water at rest."""

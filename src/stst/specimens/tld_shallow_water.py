@@ -70,6 +70,7 @@ from stst.errors import (
     check_nonnegative,
     check_positive,
 )
+from stst.forms import TankForm
 from stst.specimens.base import ModelValidityWarning, Specimen
 from stst.specimens.tank import Tank, force_ratio, shallow_water_damping
 
@@ -172,6 +173,42 @@ class ShallowWaterTLD(Specimen):
     def max_dt(self) -> float:
         """Largest sample period :meth:`reset` accepts [s]: ``substeps · 0.9 Δx / (C_fr c)``."""
         return self.substeps * COURANT_LIMIT * self.dx / (self.breaking_frequency_factor * self.celerity)
+
+    def specimen_form(self, dt: float) -> TankForm:
+        """The shallow-water kernel's constants at ``dt`` and its state (η, u, g, λ) at rest (:class:`~stst.forms.TankForm`).
+
+        Raises the refusal of :meth:`reset` when ``dt`` exceeds :meth:`max_dt`.
+
+        Examples
+        --------
+        >>> from stst.specimens import paper_tank
+        >>> form = ShallowWaterTLD(paper_tank(), n_cells=20).specimen_form(1 / 2048)
+        >>> form.kernel, len(form.constants), form.state0.size
+        (1, 13, 79)
+        """
+        if dt > self.max_dt():  # the same refusal as reset
+            self.reset(dt)
+        tank, cells = self.tank, self.n_cells
+        h = tank.depth
+        constants = (
+            h,
+            tank.gravity,
+            self.dx,
+            self.sigma,
+            self.breaking_threshold * h,
+            tank.gravity * self.breaking_frequency_factor**2,
+            self._lambda_0 * h,
+            self.breaking_damping * self.omega_1,
+            self.breaking_frequency_factor * self.celerity,
+            float(self.substeps),
+            dt,
+            tank.density * tank.width,
+            float(cells),
+        )
+        state0 = np.zeros(4 * cells - 1)
+        state0[2 * cells + 1 : 3 * cells] = tank.gravity
+        state0[3 * cells :] = self._lambda_0
+        return TankForm(1, constants, state0)
 
     def _linear_modes(self) -> tuple[np.ndarray, np.ndarray]:
         n = self.n_cells

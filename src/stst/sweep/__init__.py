@@ -26,9 +26,10 @@ Examples
 from stst.sweep.maps import accuracy_map_figure, stability_map_figure
 from stst.sweep.question import answer_question
 from stst.sweep.report import write_report
-from stst.sweep.run import METRICS, read_results, run_batch, run_sweep
+from stst.sweep.run import read_results, run_batch, run_sweep
 from stst.sweep.sobol import sobol_indices, sobol_table
 from stst.sweep.spec import (
+    METRICS,
     QUESTION_KINDS,
     SAMPLINGS,
     Parameter,

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stst.errors import Described, ParameterError
-from stst.plots import _pyplot
+from stst.plots import import_pyplot
 
 __all__ = [
     "OUTCOMES",
@@ -343,7 +343,7 @@ def stability_map_figure(
     ('lead', 'growth rate ln(ρ)/Δt [1/s]')
     """
     _check_columns(results, x, y)
-    plt = _pyplot()
+    plt = import_pyplot()
     rate = growth_rate(results, dt_s)
     surface = map_surface(results[x], results[y], rate, bins)
     fig, ax = plt.subplots(figsize=(8.5, 5.0), layout="constrained")
@@ -405,7 +405,7 @@ def accuracy_map_figure(
     2
     """
     _check_columns(results, x, y)
-    plt = _pyplot()
+    plt = import_pyplot()
     values = metric_values(results, metric, dt_s)
     surface = map_surface(results[x], results[y], values, bins)
     fig, ax = plt.subplots(figsize=(8.5, 5.0), layout="constrained")

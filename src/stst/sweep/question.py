@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from stst.errors import Described, ParameterError
-from stst.plots import _pyplot
+from stst.plots import import_pyplot
 
 __all__ = ["answer_question", "question_figure"]
 
@@ -169,7 +169,7 @@ def question_figure(answer: dict):
     >>> len(question_figure(a).axes)
     1
     """
-    plt = _pyplot()
+    plt = import_pyplot()
     cands = answer["candidates"]
     x = np.array([c["value"] for c in cands])
     f = np.array([c["fraction"] for c in cands])

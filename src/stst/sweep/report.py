@@ -58,9 +58,9 @@ def _varied(p) -> str:
 
 
 def _sobol_figure(rows: list[dict], metric: str):
-    from stst.plots import _pyplot
+    from stst.plots import import_pyplot
 
-    plt = _pyplot()
+    plt = import_pyplot()
     names = [r["parameter"] for r in rows]
     x = np.arange(len(rows))
     fig, ax = plt.subplots(figsize=(max(4.0, 1.4 * len(rows) + 2), 3.8), layout="constrained")

@@ -44,25 +44,10 @@ from pathlib import Path
 from typing import Any
 
 from stst.errors import Described, ParameterError
-from stst.sweep.spec import SweepSpec, apply_parameters
+from stst.sweep.spec import METRICS, SweepSpec, apply_parameters
 
-__all__ = ["METRICS", "run_batch", "run_sweep", "read_results", "batch_path"]
+__all__ = ["run_batch", "run_sweep", "read_results", "batch_path"]
 
-METRICS = (
-    "duration_s",
-    "motion_pga_m_s2",
-    "peak_interface_d_m",
-    "peak_interface_abs_a_m_s2",
-    "peak_table_displacement_m",
-    "peak_table_a_m_s2",
-    "tracking_d_amplitude_deviation_pct",
-    "tracking_d_correlation_pct",
-    "tracking_d_nrmse_pct",
-    "tracking_a_amplitude_deviation_pct",
-    "tracking_a_correlation_pct",
-    "tracking_a_nrmse_pct",
-)
-"""The numbers of ``Result.summary`` (``stst run --json``) kept in each run's row."""
 
 _EXTRA = "pip install 'stst[sweep]'"
 

@@ -88,6 +88,7 @@ import numpy as np
 from stst.errors import Described, ParameterError, check_integer
 
 __all__ = [
+    "METRICS",
     "SAMPLINGS",
     "QUESTION_KINDS",
     "Parameter",
@@ -98,6 +99,22 @@ __all__ = [
     "sweep_from_dict",
     "apply_parameters",
 ]
+
+METRICS = (
+    "duration_s",
+    "motion_pga_m_s2",
+    "peak_interface_d_m",
+    "peak_interface_abs_a_m_s2",
+    "peak_table_displacement_m",
+    "peak_table_a_m_s2",
+    "tracking_d_amplitude_deviation_pct",
+    "tracking_d_correlation_pct",
+    "tracking_d_nrmse_pct",
+    "tracking_a_amplitude_deviation_pct",
+    "tracking_a_correlation_pct",
+    "tracking_a_nrmse_pct",
+)
+"""The numbers of ``Result.summary`` (``stst run --json``) kept in each run's row."""
 
 SAMPLINGS = ("random", "lhs", "sobol", "saltelli")
 """``sweep.sampling``: how the distributions are sampled."""
@@ -588,8 +605,6 @@ def _numeric_parameter(key: str, path: Any, parameters: tuple[Parameter, ...], *
 
 
 def _report_options(data: Any, parameters: tuple[Parameter, ...], sampling: str) -> ReportOptions:
-    from stst.sweep.run import METRICS
-
     data = _table("report", data, ("map", "metric", "sobol"))
     numeric = [p.path for p in parameters if p.numeric]
     if "map" in data:
