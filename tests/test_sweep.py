@@ -113,12 +113,14 @@ def test_an_unknown_configuration_key_is_refused():
     assert spec.runs == 2
 
 
-def test_a_failing_run_is_recorded_and_the_others_complete(cluster, tmp_path):
+def test_a_refused_run_is_recorded_as_refused_and_the_others_complete(cluster, tmp_path):
+    # a value the configuration refuses (a ParameterError) is a result of the sweep, not a failure
     spec = spec_of({"specimen.mass_kg": {"list": [5.0, -1.0, 8.0]}}, batch_size=2)
     outcome = run_sweep(spec, tmp_path, scheduler=cluster)
     table = read_results(tmp_path)
-    assert outcome["runs"] == 3 and outcome["failed"] == 1
-    assert table["status"].tolist() == ["ok", "failed", "ok"]
+    assert outcome["runs"] == 3 and outcome["refused"] == 1 and outcome["failed"] == 0
+    assert outcome["statuses"] == {"ok": 2, "refused": 1}
+    assert table["status"].tolist() == ["ok", "refused", "ok"]
     assert "specimen.mass_kg" in table["error"][1]
     assert table["peak_interface_d_m"].notna().tolist() == [True, False, True]
     assert table["spectral_radius"].isna().all()  # a rigid mass is not a linear TLD
@@ -225,7 +227,8 @@ def test_cli_sweep_json(tmp_path):
     )
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
-    assert set(data) == {"runs", "failed", "seconds", "runs_per_s", "scheduler", "results"}
+    keys = {"runs", "statuses", "refused", "failed", "seconds", "runs_per_s", "scheduler", "results"}
+    assert set(data) == keys and data["statuses"] == {"ok": 2}
     assert data["runs"] == 2 and data["failed"] == 0 and data["scheduler"] == "LocalCluster(1 worker process)"
     bad = tmp_path / "bad.toml"
     bad.write_text('[sweep]\nbase = "base.toml"\n[parameters]\n"specimen.mass_kg" = { lst = [4.0] }\n')

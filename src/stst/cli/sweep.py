@@ -107,7 +107,17 @@ def sweep_command(
         answer = answer_question(read_results(out), spec.question)
     if json:
         data = {
-            key: outcome[key] for key in ("runs", "failed", "seconds", "runs_per_s", "scheduler", "results")
+            key: outcome[key]
+            for key in (
+                "runs",
+                "statuses",
+                "refused",
+                "failed",
+                "seconds",
+                "runs_per_s",
+                "scheduler",
+                "results",
+            )
         }
         if written is not None:
             data["report"] = str(written["report"])
@@ -116,9 +126,10 @@ def sweep_command(
         print_json(data)
         return
     rate = "—" if outcome["runs_per_s"] is None else f"{outcome['runs_per_s']:.1f} runs/s"
+    ended = ", ".join(f"{count} {status}" for status, count in outcome["statuses"].items())
     stdout_console().print(
-        f"[bold]{escape(sweep.name)}[/bold]: {outcome['runs']} runs ({outcome['resumed']} resumed, "
-        f"{outcome['failed']} failed) in {outcome['seconds']:.1f} s, {rate}, on {escape(outcome['scheduler'])}\n"
+        f"[bold]{escape(sweep.name)}[/bold]: {outcome['runs']} runs ({outcome['resumed']} resumed): {ended}; "
+        f"in {outcome['seconds']:.1f} s, {rate}, on {escape(outcome['scheduler'])}\n"
         f"wrote {escape(outcome['results'])}"
         + ("" if written is None else f" and {escape(str(written['report']))}")
     )

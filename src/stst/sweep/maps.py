@@ -44,6 +44,7 @@ import numpy as np
 
 from stst.errors import Described, ParameterError
 from stst.plots import import_pyplot
+from stst.sweep.spec import OUTCOMES
 
 __all__ = [
     "OUTCOMES",
@@ -56,10 +57,6 @@ __all__ = [
     "accuracy_map_figure",
 ]
 
-OUTCOMES = ("ok", "aborted", "diverged", "refused", "failed", "built")
-"""How each run ended: ``status``, with a ``failed`` run split into ``refused`` (the
-configuration or the closed-loop check refused its values: a ``ParameterError``)
-and ``failed`` (any other error)."""
 
 _MARKERS = {
     "ok": dict(marker="o", color="tab:green"),
@@ -105,7 +102,9 @@ class MapSurface:
 
 
 def outcomes(results) -> np.ndarray:
-    """Each run's outcome, one of :data:`OUTCOMES`.
+    """Each run's outcome, one of :data:`OUTCOMES`: its ``status``; of a results table written before
+    the sweep recorded ``refused`` itself, a ``failed`` run whose error is a ``ParameterError``
+    is ``refused``.
 
     Examples
     --------

@@ -10,9 +10,12 @@ again on the same folder skips them. ``DIR/sweep.json`` records the sweep's
 fingerprint; a folder of another sweep is refused. When every batch is there,
 ``DIR/results.parquet`` holds every run exactly once, in run order.
 
-A run that raises is recorded (``status = "failed"`` and its ``error``) and
-the sweep goes on; a run the interlock aborts or that diverges is a result
-(``status`` ``"aborted"`` / ``"diverged"``, ``abort_reason``). With
+A run whose values the configuration or the closed-loop check refuses (a
+:class:`~stst.errors.ParameterError`, :class:`~stst.errors.StabilityError`
+among them) is recorded ``status = "refused"`` with the reason in ``error``; a
+run that raises anything else ``"failed"``; either way the sweep goes on. A run
+the interlock aborts or that diverges is a result (``status`` ``"aborted"`` /
+``"diverged"``, ``abort_reason``). With
 ``sweep.simulate = false`` each test is built (validated) and its spectral
 radius computed, but not run: ``status = "built"``, no metrics.
 
@@ -26,7 +29,7 @@ Examples
 ...     "parameters": {"specimen.mass_kg": {"list": [5.0, -1.0]}}}, check=False)
 >>> rows = run_batch(spec.base, spec.base_dir, list(enumerate(spec.parameters_of(range(2)))))
 >>> [(r["run"], r["status"]) for r in rows]
-[(0, 'ok'), (1, 'failed')]
+[(0, 'ok'), (1, 'refused')]
 >>> rows[1]["error"]
 'ParameterError: specimen.mass_kg: expected a number > 0 [kg], got -1.0'
 """
@@ -44,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from stst.errors import Described, ParameterError
-from stst.sweep.spec import METRICS, SweepSpec, apply_parameters
+from stst.sweep.spec import METRICS, OUTCOMES, SweepSpec, apply_parameters
 
 __all__ = ["run_batch", "run_sweep", "read_results", "batch_path"]
 
@@ -129,8 +132,10 @@ def _run_one(base: dict, base_dir: str, k: int, parameters: dict[str, Any], simu
                 if summary["abort"] is not None:
                     row["abort_reason"] = Trip(**summary["abort"]).describe()
             row["spectral_radius"] = _spectral_radius(test)
+        except ParameterError as err:  # the values refused, with the reason: a result of the sweep
+            row["status"], row["error"] = "refused", f"{type(err).__name__}: {err}"
         except Exception as err:  # noqa: BLE001  (one run's failure is recorded; the sweep goes on)
-            row["error"] = f"{type(err).__name__}: {err}"
+            row["status"], row["error"] = "failed", f"{type(err).__name__}: {err}"
     row["warnings"] = "; ".join(dict.fromkeys(str(w.message) for w in caught)) or None
     row["seconds"] = time.perf_counter() - start
     return row
@@ -156,7 +161,7 @@ def run_batch(
     -------
     list of dict
         ``run``, the parameters, ``status`` (``'ok'``, ``'aborted'``,
-        ``'diverged'``, ``'failed'``, or ``'built'`` when not simulated),
+        ``'diverged'``, ``'refused'``, ``'failed'``, or ``'built'`` when not simulated),
         ``error``, ``abort_reason``, the :data:`METRICS`, ``spectral_radius``
         (None unless the test is linear), ``warnings`` and ``seconds``.
 
@@ -307,7 +312,9 @@ def run_sweep(
     Returns
     -------
     dict
-        ``runs`` (in the table), ``failed`` (runs that raised), ``resumed``
+        ``runs`` (in the table), ``statuses`` (how many runs ended each way, by
+        ``status``), ``refused`` (runs whose values were refused), ``failed``
+        (runs that raised another error), ``resumed``
         (runs found on disk), ``seconds`` (this call's wall time),
         ``runs_per_s`` (runs computed by this call per second), ``scheduler``
         (where the runs ran: no cluster is started when every batch is on disk)
@@ -323,8 +330,8 @@ def run_sweep(
     ...              "motion": {"synthetic": True}},
     ...     "parameters": {"specimen.mass_kg": {"list": [4.0, 6.0]}}})
     >>> outcome = run_sweep(spec, tempfile.mkdtemp(), workers=1)
-    >>> outcome["runs"], outcome["failed"], outcome["scheduler"]
-    (2, 0, 'LocalCluster(1 worker process)')
+    >>> outcome["runs"], outcome["statuses"], outcome["scheduler"]
+    (2, {'ok': 2}, 'LocalCluster(1 worker process)')
     """
     pa = _require("pyarrow")
     pq = _require("pyarrow.parquet")
@@ -369,9 +376,12 @@ def run_sweep(
     _write_atomic(table, out / "results.parquet")
     seconds = time.perf_counter() - start
     computed = spec.runs - resumed
+    statuses = table.column("status").to_pylist()
     return {
         "runs": spec.runs,
-        "failed": table.column("status").to_pylist().count("failed"),
+        "statuses": {s: statuses.count(s) for s in dict.fromkeys(sorted(statuses, key=OUTCOMES.index))},
+        "refused": statuses.count("refused"),
+        "failed": statuses.count("failed"),
         "resumed": resumed,
         "seconds": seconds,
         "runs_per_s": computed / seconds if computed else None,

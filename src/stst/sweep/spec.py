@@ -89,6 +89,7 @@ from stst.errors import Described, ParameterError, check_integer
 
 __all__ = [
     "METRICS",
+    "OUTCOMES",
     "SAMPLINGS",
     "QUESTION_KINDS",
     "Parameter",
@@ -99,6 +100,11 @@ __all__ = [
     "sweep_from_dict",
     "apply_parameters",
 ]
+
+OUTCOMES = ("ok", "aborted", "diverged", "refused", "failed", "built")
+"""How a run of a sweep ends (its ``status``): run to the end, stopped by the interlock, diverged,
+its values refused by the configuration or the closed-loop check (a ``ParameterError``), another
+error, or built and not simulated (``sweep.simulate = false``)."""
 
 METRICS = (
     "duration_s",
