@@ -4,7 +4,8 @@ References, each independent of ``tools/arch_check.py`` (which CI runs too): the
 grimp (import-linter's library) builds, for the cycles; each import statement's own text as grimp
 reports it, for private names; Python's tokenizer rather than its parser, for reads of another
 object's private attribute; plain line counts; and import-linter's layers contract in
-pyproject.toml (``lint-imports``).
+pyproject.toml (``lint-imports``). The feature × engine table of docs/architecture.md must be what
+stst.capabilities generates from the engines' own checks.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from pathlib import Path
 
 import grimp
 import pytest
+
+from stst.capabilities import feature_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "stst"
@@ -137,3 +140,13 @@ def test_the_layers_contract_is_kept():
     done = subprocess.run(["lint-imports"], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stdout[-3000:]
     assert "0 broken" in done.stdout
+
+
+def test_the_feature_engine_table_is_generated_from_the_code():
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    begin = "<!-- BEGIN generated: stst.capabilities.feature_markdown() -->\n"
+    block = text[text.index(begin) + len(begin) : text.index("<!-- END generated -->")]
+    regenerate = "python -c 'from stst.capabilities import feature_markdown; print(feature_markdown())'"
+    assert block == feature_markdown(), (
+        f"docs/architecture.md is out of date: paste the output of {regenerate}"
+    )

@@ -5,11 +5,13 @@ from __future__ import annotations
 import copy
 import re
 import tomllib
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.sparse
 
 from stst.config import build, config_from_dict, load_config, run_config
 from stst.control import PAPER_PID_GAINS, TABLE1_GAINS, PIDController, TVCController
@@ -548,3 +550,30 @@ def test_the_cli_refuses_a_builder_outside_the_configs_folder(tmp_path):
     out = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
     assert out.exit_code == 2 and out.output.startswith("error: structure.builder: expected a Python file")
     assert "--allow-builder-path" in out.output and not (tmp_path / "out").exists()
+
+
+def test_a_sparse_shear_frame_runs_as_its_dense_twin():
+    # structure.sparse = true assembles scipy.sparse M, C, K (shear_frame(sparse=True)). Reference: the
+    # same frame dense. The two differ only by round-off: Rayleigh damping from the two lowest modes by
+    # shift-invert Lanczos instead of a dense eigensolver (frequencies equal to ~1e-12) and a sparse LU of
+    # the CDM's A = M/dt² + C/(2 dt) (diagonally dominant, condition number near 1) instead of a dense
+    # one; over 2048 steps of a stable map that stays far below 1e-10 of the peak (4e-12 measured)
+    def run(sparse):
+        config = {
+            "test": {"dt_s": 1 / 1024, "duration_s": 2.0},
+            "structure": {"masses_kg": [2000.0] * 20, "stiffnesses_n_m": [2e7] * 20, "sparse": sparse},
+            "specimen": {"model": "linear-tld", "units_on_table": 4, "force_scale": 6.0},
+            "table": {"kind": "ideal"},
+            "motion": {"synthetic": True},
+        }
+        test = build(config_from_dict(config))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the notice that the Python loop runs a sparse frame
+            return test, test.run()
+
+    sparse_test, sparse = run(True)
+    dense_test, dense = run(False)
+    assert scipy.sparse.issparse(sparse_test.frame.K) and not scipy.sparse.issparse(dense_test.frame.K)
+    for name in ("d_floor_20", "a_floor_1", "interface_force"):
+        x, y = sparse["slow"][name], dense["slow"][name]
+        assert np.max(np.abs(x - y)) <= 1e-10 * np.max(np.abs(y)), name

@@ -216,6 +216,20 @@ def test_refusals():
     stt = build(config_from_dict(tomllib.loads(STT)))
     with pytest.raises(ParameterError, match="test.kind"):
         config_c_source(stt)
+    # the C export writes the CDM: a test integrated otherwise is refused, never exported as a CDM
+    chang = build(
+        config_from_dict(
+            {
+                "test": {"dt_s": 1 / 256, "duration_s": 0.5, "integrator": "chang"},
+                "structure": {"preset": "paper-frame"},
+                "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+                "table": {"kind": "ideal"},
+                "motion": {"synthetic": True},
+            }
+        )
+    )
+    with pytest.raises(ParameterError, match=r"^test\.integrator: expected 'cdm' .*got 'chang'"):
+        config_c_source(chang)
 
 
 def test_files_are_never_left_half_written(tmp_path, monkeypatch):

@@ -155,7 +155,9 @@ def _structure(c: dict):
     if c.get("preset") == "paper-frame":
         return paper_frame()
     with at_key("structure", {"masses": "structure.masses_kg", "stiffnesses": "structure.stiffnesses_n_m"}):
-        frame = shear_frame(c["masses_kg"], c["stiffnesses_n_m"], interface_dof=c["interface_dof"])
+        frame = shear_frame(
+            c["masses_kg"], c["stiffnesses_n_m"], interface_dof=c["interface_dof"], sparse=c["sparse"]
+        )
         if c["damping"] == "rayleigh":
             C = rayleigh_damping(frame.M, frame.K, c["damping_ratio"])
         elif c["damping"] == "modal":

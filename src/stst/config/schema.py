@@ -366,7 +366,7 @@ def _opensees_section(s: _Section, base: Path | None, allow_builder_path: bool =
 
 def _structure_section(data: Any, base: Path | None = None, allow_builder_path: bool = False) -> dict:
     s = _Section(data, "structure")
-    frame_keys = ("masses_kg", "stiffnesses_n_m", "damping", "damping_ratio", "interface_dof")
+    frame_keys = ("masses_kg", "stiffnesses_n_m", "damping", "damping_ratio", "interface_dof", "sparse")
     if s.has("kind"):
         return _opensees_section(s, base, allow_builder_path)
     if s.has("preset"):
@@ -393,6 +393,7 @@ def _structure_section(data: Any, base: Path | None = None, allow_builder_path: 
     dof = s.integer("interface_dof", len(masses) - 1)
     if dof >= len(masses):
         raise ParameterError("structure.interface_dof", f"an integer in [0, {len(masses) - 1}]", dof)
+    s.boolean("sparse", False)
     return s.out
 
 

@@ -605,7 +605,12 @@ def config_c_source(test) -> CSource:
             test.config["test"]["kind"],
         )
     t = test.config["test"]
+    if t["integrator"] != "cdm":
+        expected = "'cdm' (the C export writes the paper's explicit CDM; run the others in Python)"
+        raise ParameterError("test.integrator", expected, t["integrator"])
     origin = test.config.source or "(a configuration given as a dict)"
+    if t["compensation"] is not None:
+        origin += f"; test.compensation = {t['compensation']!r} is for the controller to apply"
     if t["lead_s"] or t["latency_samples"]:
         origin += (
             f"; test.lead_s = {t['lead_s']:g} s and test.latency_samples = {t['latency_samples']}"

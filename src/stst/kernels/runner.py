@@ -36,15 +36,16 @@ from stst.kernels import NoKernel, require_numba
 from stst.kernels.plan import controller_plan, limits_plan, sensor_plan, specimen_plan, table_plan
 from stst.profiles import PROFILES
 
-__all__ = ["OBSERVED_CHUNK_S", "check_compilable", "run_compiled", "ground_at"]
+__all__ = ["OBSERVED_CHUNK_S", "check_compilable", "compiled_refusal", "run_compiled", "ground_at"]
 
 
-def _plans(test):
+def _plans(test, numba: bool = True):
     if getattr(test.integrator, "integrator_form", None) is None:
         raise NoKernel(f"the integrator {type(test.integrator).__name__} has no compiled kernel")
     if test.compensation is not None:
         raise NoKernel(f"the compensation {type(test.compensation.block).__name__} has no compiled kernel")
-    require_numba()
+    if numba:
+        require_numba()
     s = test.structure
     if any(scipy.sparse.issparse(x) for x in (s.M, s.C, s.K)):
         raise NoKernel("a sparse numerical substructure has no compiled hybrid loop yet")
@@ -99,6 +100,31 @@ def check_compilable(test) -> None:
     >>> check_compilable(HybridTest(paper_frame(), RigidMass(5.0), IdealTable(2048.0), dt=1 / 256))
     """
     _plans(test)
+
+
+def compiled_refusal(test) -> str | None:
+    """Why the compiled loop cannot run ``test`` whatever is installed (a block without a kernel), or None.
+
+    Unlike :func:`check_compilable` it does not ask for numba: it says what the code
+    supports, the same on every machine.
+
+    Examples
+    --------
+    >>> from stst.hybrid import HybridTest
+    >>> from stst.ideal_table import IdealTable
+    >>> from stst.specimens import CallableSpecimen, RigidMass
+    >>> from stst.structure import paper_frame
+    >>> compiled_refusal(HybridTest(paper_frame(), RigidMass(5.0), IdealTable(2048.0), dt=1 / 256)) is None
+    True
+    >>> compiled_refusal(HybridTest(paper_frame(), CallableSpecimen(lambda t, d, v, a: a, mass=1.0),
+    ...     IdealTable(2048.0), dt=1 / 256, engine="python"))
+    'the specimen CallableSpecimen has no compiled kernel (a Python callable)'
+    """
+    try:
+        _plans(test, numba=False)
+    except NoKernel as refusal:
+        return str(refusal)
+    return None
 
 
 OBSERVED_CHUNK_S = 0.05

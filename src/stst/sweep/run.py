@@ -66,49 +66,16 @@ def _require(module: str):
 
 
 def _spectral_radius(test) -> float | None:
-    """ρ of the linear one-step map (:func:`stst.stability.loop_matrix`), or None if the test is not linear."""
+    """ρ of the test's linear one-step map (:func:`stst.config.linearised.loop_matrix_of`), or None if it has none."""
+    from stst.config.linearised import loop_matrix_of
     from stst.control import spectral_radius
-    from stst.specimens import ForceMeasurementTable, LinearTLD, Replicated, Scaled
-    from stst.stability import loop_matrix
 
-    config = test.config
-    spec = config["specimen"]
-    if test.hybrid is None or spec["model"] != "linear-tld" or spec["amplitude_damping"] != 0:
-        return None
-    if config["structure"].get("kind") == "opensees":
-        return None  # the OpenSees model is stepped by OpenSees: no linear one-step map here
-    if config["table"]["kind"] == "ideal" and (
-        config["test"]["fs_hz"] != 2048.0 or config["table"]["derivatives"] != "commanded"
-    ):
-        return None  # loop_matrix's ideal table steps at 2048 Hz with the commanded derivatives
-    s, count, rigid = test.specimen, 1.0, 0.0
-    while isinstance(s, Scaled):
-        count, s = count * s.factor, s.specimen
-    if isinstance(s, ForceMeasurementTable):
-        subtracted = s.m_top_estimate + (s.shell_mass if s.subtract_shells else 0.0)
-        rigid = count * (s.sensor_scale * (s.m_top + s.shell_mass) - subtracted)
-        count, s = count * s.sensor_scale, s.specimen
-    while isinstance(s, Replicated):
-        count, s = count * s.n, s.specimen
-    if not isinstance(s, LinearTLD):
-        return None
-    servo = config["table"]["kind"] != "ideal"
     try:
-        phi = loop_matrix(
-            test.frame,
-            s,
-            count,
-            config["test"]["dt_s"],
-            table=test.table if servo else None,
-            controller=test.controller if servo else None,
-            profile=config["test"]["profile"],
-            latency_samples=config["test"]["latency_samples"],
-            lead_s=config["test"]["lead_s"],
-            rigid_mass=rigid,
-        )
-    except ParameterError:  # outside loop_matrix's scope (e.g. dt != 1/fs with a servo table)
+        return float(spectral_radius(loop_matrix_of(test)))
+    except (
+        ParameterError
+    ):  # not a test the map describes, or outside its scope (dt != 1/fs with a servo table)
         return None
-    return float(spectral_radius(phi))
 
 
 def _run_one(base: dict, base_dir: str, k: int, parameters: dict[str, Any], simulate: bool) -> dict[str, Any]:
