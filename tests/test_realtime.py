@@ -303,6 +303,32 @@ def test_an_ideal_table_session_starts_from_the_force_in_welcome_and_equals_the_
         assert np.array_equal(result["slow"][name][:k], offline["slow"][name][:k]), name
 
 
+@pytest.mark.filterwarnings("ignore::stst.kernels.FastPathNotice")  # the offline reference runs in Python
+def test_a_compensated_session_equals_the_offline_loop(tmp_path, key_file):
+    # Reference: the offline loop with the same delay compensation block (ATS, Chae et al. 2013, fitted
+    # to the measured table displacement on the table side): the server compensates each late command
+    # against the latest measurement, as the offline loop does, so up to the first missed deadline (all
+    # of the run when none missed) every signal equals the offline loop's to the bit
+    compensated = 'profile = "quadratic"\ncompensation = "ats"\ncompensation_options = { delay = 0.0075 }'
+    config = _config(tmp_path, duration_s=2.0, **{'profile = "quadratic"': compensated})
+    with ServerProcess(config, key_file, log=tmp_path / "server.h5", options=LONG_WATCHDOG) as server:
+        result = _client(config, key_file, server.url, grace_s=0.05, abort_after=NEVER).run()
+    assert result.summary["status"] == "ok" and server.summary["status"] == "ok"
+    test = build(load_config(config))  # the test as the builder makes it: its compensation block included
+    assert type(test.hybrid.compensation.block).__name__ == "AdaptiveTimeSeries"
+    offline = test.hybrid.run(test.ground, duration=test.duration)
+    missed = result["timing"]["missed"] == 1.0
+    first = int(np.argmax(missed)) if missed.any() else result["slow"].n_samples
+    for name in offline["slow"].signals:
+        assert np.array_equal(result["slow"][name][: first + 1], offline["slow"][name][: first + 1]), name
+    fast = read_log(tmp_path / "server.h5").groups["fast"]
+    k = (first + 1) * N
+    for name in ("command_d", "command_v", "command_a", "table_d", "valve_command"):
+        assert np.array_equal(fast[name].to_numpy()[:k], offline["fast"][name][:k]), name
+    # and the compensation did something: the command is not the target
+    assert not np.array_equal(offline["fast"]["command_d"], offline["fast"]["target_d"])
+
+
 def test_the_server_refuses_another_test_and_then_runs_this_one(tmp_path, key_file):
     config = _config(tmp_path, duration_s=0.5)
     other_rate = _config(tmp_path, "rate.toml", dt=1 / 1024, duration_s=0.5)

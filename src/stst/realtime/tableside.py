@@ -13,7 +13,9 @@ signals of the offline run:
   each sample (:class:`~stst.loop.CommandStream`, which the offline loop uses too);
 * per sample, :meth:`TableSide.call`: the latency pipeline (the command stream
   late by ``latency_samples``, zeros first, :meth:`CommandStream.delay
-  <stst.loop.CommandStream.delay>`), then
+  <stst.loop.CommandStream.delay>`), the test's delay compensation block, if
+  any, against the latest measured displacement (:meth:`CommandStream.compensate
+  <stst.loop.CommandStream.compensate>`), then
   :meth:`TableLoop.step <stst.loop.TableLoop.step>` with the last sample's load;
 * on a trip, :meth:`TableSide.start_ramp` and :meth:`TableSide.ramp_call`: the
   interlock's ramp to rest from the last command given, one sample per call
@@ -53,7 +55,6 @@ import time
 
 import numpy as np
 
-from stst.errors import Described, ParameterError
 from stst.loop import CommandStream, Sample, TableLoop
 from stst.motions import GroundKinematics
 
@@ -122,12 +123,6 @@ class TableSide:
     """
 
     def __init__(self, hybrid, ground: GroundKinematics, steps: int):
-        if getattr(hybrid, "compensation", None) is not None:
-            raise ParameterError(
-                "compensation",
-                "none in a real-time run (the table side has no compensation block yet; lead_s is supported)",
-                Described(str(hybrid.compensation_config["name"])),
-            )
         self.loop = TableLoop(hybrid.transfer, hybrid.specimen)
         self.n, self.dt, self.fs = hybrid.n, hybrid.dt, hybrid.fs
         self.profile, self.lead = hybrid.profile, hybrid.lead_s
@@ -150,6 +145,7 @@ class TableSide:
             led,
             self.lead,
             self.latency,
+            hybrid.compensation,  # the test's delay compensation on the late command, reset by each stream
         )
         self.stream = CommandStream(*self._stream_args)
         self.last_command: tuple = (0.0, 0.0, 0.0)
@@ -251,7 +247,8 @@ class TableSide:
         list of list of float
             The rows of :data:`SAMPLE_COLUMNS` completed (one).
         """
-        command = self.stream.delay(command)
+        # as the offline loop: the late command, compensated against the latest measured displacement
+        command = self.stream.compensate(self.stream.delay(command), self.sample.measurement[0])
         start = time.perf_counter()
         sample = self.loop.step(command, self.sample.load)
         return sample, self._advance(
