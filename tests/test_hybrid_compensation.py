@@ -273,13 +273,39 @@ def _small(**options):
     return HybridTest(paper_frame(), RigidMass(10.0), IdealTable(FS), dt=1 / 256, **options)
 
 
-def test_a_compensated_run_is_on_the_python_loop():
-    options = {"compensation": "polynomial", "compensation_options": {"delay": 0.005}}
+@pytest.mark.parametrize(
+    ("name", "options"),
+    [("polynomial", {"delay": 0.0077, "order": 2}), ("inverse", {"delay": 0.0077})],
+)
+def test_an_fir_compensation_runs_compiled_and_equals_the_python_loop_to_the_bit(name, options):
+    # Reference: the Python loop (stst.compensation._FIR on the late command, summed in order); the
+    # compiled loop filters the command with the block's declared weights (compensation_form). The
+    # paper's table and TVCM-VPF, the paper's tanks, a latency of 2 samples: every signal, every bit.
+    # Each run has its own specimen: the measurement table's seeded sensor noise is drawn from its generator
+
+    def run(engine):
+        test = HybridTest(
+            paper_frame(), paper_specimen(10, tld_model="linear"), paper_table(), make_controller(TABLE1_GAINS, FS), dt=1 / 256,
+            latency_samples=2, compensation=name, compensation_options=options, engine=engine,
+        )  # fmt: skip
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", FastPathNotice)  # the compiled loop, or the test fails
+            return test.run(GROUND, duration=2.0)
+
+    compiled, python = run("compiled"), run("python")
+    assert compiled.summary["status"] == python.summary["status"] == "ok"
+    for group in ("slow", "fast"):
+        for signal in python[group].signals:
+            np.testing.assert_array_equal(compiled[group][signal], python[group][signal], err_msg=signal)
+    assert not np.array_equal(python["fast"]["command_d"], python["fast"]["target_d"])  # it compensated
+
+
+def test_ats_runs_on_the_python_loop_and_says_why():
+    options = {"compensation": "ats", "compensation_options": {"delay": 0.005}}
     with pytest.warns(
-        FastPathNotice, match="the compensation PolynomialExtrapolation has no compiled kernel"
+        FastPathNotice, match="the compensation AdaptiveTimeSeries has no compiled kernel .refitted"
     ):
         run = _small(**options).run(GROUND, duration=0.5)
-    assert run.config["compensation"] == {"name": "polynomial", "options": {"delay": 0.005, "order": 2}}
     python = _small(engine="python", **options).run(GROUND, duration=0.5)
     np.testing.assert_array_equal(run["fast"]["command_d"], python["fast"]["command_d"])
     with pytest.raises(ParameterError, match="engine: expected 'auto' or 'python' .the compensation"):

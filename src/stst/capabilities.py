@@ -167,6 +167,11 @@ def refusals(change: dict[str, Any]) -> dict[str, str | None]:
     ------
     ParameterError
         When the changed test does not build.
+
+    Examples
+    --------
+    >>> refusals({"table": {"kind": "ideal"}, "controller": None})["compiled"] is None
+    True
     """
     from stst.config import build, config_from_dict
 
@@ -183,7 +188,14 @@ def refusals(change: dict[str, Any]) -> dict[str, str | None]:
 
 
 def feature_table() -> list[tuple[str, str, dict[str, str | None]]]:
-    """(group, feature, :func:`refusals`) of every feature of :data:`FEATURES`."""
+    """(group, feature, :func:`refusals`) of every feature of :data:`FEATURES`.
+
+    Examples
+    --------
+    >>> group, name, found = feature_table()[0]
+    >>> group, found["Python"]
+    ('integrator', None)
+    """
     return [(group, name, refusals(change)) for group, name, change in FEATURES]
 
 

@@ -66,6 +66,7 @@ from stst.errors import (
     check_positive,
     check_range,
 )
+from stst.forms import CompensationForm
 
 __all__ = [
     "PolynomialExtrapolation",
@@ -129,6 +130,10 @@ class _FIR:
     def channel(self) -> _FIR:
         """The same filter, at rest, for another signal (a command's velocity or acceleration)."""
         return _FIR(self.weights, self.dt)
+
+    def compensation_form(self) -> CompensationForm:
+        """Its weights, as the compiled loop filters the command (:class:`~stst.forms.CompensationForm`)."""
+        return CompensationForm(np.array(self.weights, dtype=float))
 
     def frequency_response(self, frequency) -> np.ndarray:
         """``H(e^{iωΔt}) = Σ_j w_j e^{−iωjΔt}`` at ``frequency`` [Hz]: gain ``abs``, phase lead ``angle``."""
@@ -305,6 +310,10 @@ class AdaptiveTimeSeries:
     """
 
     needs = "measured"
+    not_compiled_because = (
+        "refitted by LAPACK's least squares every update_every samples, which the compiled loop "
+        "does not reproduce to the bit"
+    )
 
     def __init__(
         self,

@@ -13,6 +13,7 @@ the Python loop, and the reason is said by name (:func:`why_not_compiled`).
   (``structure_form(dt)``): :class:`StructureForm`;
 * a servo-hydraulic table (``table_form()``): :class:`TableForm`;
 * a table controller (``controller_form()``): :class:`ControllerForm`;
+* a delay compensation block (``compensation_form()``): :class:`CompensationForm`;
 * the explicit central difference integrator (``integrator_form()``): :class:`CDMForm`.
 
 Each role has a method of its own name, so that a block in the wrong place (a
@@ -44,6 +45,7 @@ __all__ = [
     "StructureForm",
     "TableForm",
     "ControllerForm",
+    "CompensationForm",
     "CDMForm",
     "why_not_compiled",
 ]
@@ -225,6 +227,28 @@ class ControllerForm:
 
     kind: int
     params: np.ndarray
+
+
+@dataclass(frozen=True)
+class CompensationForm:
+    """A delay compensation block that is an FIR filter on the late command: x_c[k] = Σ_j w_j x[k − j].
+
+    The displacement, velocity and acceleration of the command each pass the same weights
+    (:class:`~stst.compensation.CommandCompensation`), from rest.
+
+    Attributes
+    ----------
+    weights : numpy.ndarray
+        w_0 (the newest sample's) first.
+
+    Examples
+    --------
+    >>> from stst.compensation import InverseCompensation
+    >>> InverseCompensation(1 / 2048, 2 / 2048).compensation_form().weights.tolist()
+    [2.0, -1.0]
+    """
+
+    weights: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -78,6 +78,17 @@ def loop_matrix_of(test) -> np.ndarray:
     ------
     ParameterError
         Naming the setting the map does not describe, or the map's own refusal.
+
+    Examples
+    --------
+    >>> from stst.config import build, config_from_dict
+    >>> from stst.control import spectral_radius
+    >>> test = build(config_from_dict({"test": {"dt_s": 1 / 2048, "duration_s": 0.5},
+    ...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "linear-tld", "units_on_table": 4,
+    ...     "force_scale": 6.0, "measurement_table": True}, "table": {"kind": "paper"},
+    ...     "controller": {"kind": "tvc"}, "motion": {"synthetic": True}}))
+    >>> round(float(spectral_radius(loop_matrix_of(test))), 6)   # the paper's STST at Δt = 1/fs: stable
+    0.999972
     """
     from stst.specimens import ForceMeasurementTable, Replicated, Scaled
     from stst.stability import loop_matrix

@@ -392,6 +392,18 @@ def _measure(m, sx, swork, phi, g0, g1, srow, sp, wall, st, measured, true, forc
 
 
 @inline
+def _fir(weights, past, q, value):
+    """Push ``value`` into row ``q`` of ``past`` (newest first) and return Σ_j w_j past_j, summed in order."""
+    for j in range(weights.size - 1, 0, -1):
+        past[q, j] = past[q, j - 1]
+    past[q, 0] = value
+    total = 0.0
+    for j in range(weights.size):
+        total += weights[j] * past[q, j]
+    return total
+
+
+@inline
 def _check(bounds, st, u):
     """Index of the first limit exceeded (stroke, velocity, acceleration, valve), or -1."""
     for q in range(3):
@@ -455,7 +467,7 @@ def run_steps(
     g_a, g_v, g_d, c_a, c_v, c_d, ag_slow,
     ckind, cp, ad, bd, crow_a, d_load, tp, line, x,
     sx, swork, phi, g0, g1, srow, sp, wall,
-    watched, bounds, pending, st, channels, draws,
+    watched, bounds, pending, weights, past, st, channels, draws,
     target, command, measured, true, valve, force, response, fed_back, result, scratch,
 ):  # fmt: skip
     """Integration steps i0 … i1−1 (i1 = steps + 1 records the last knot); see HybridTest.run.
@@ -471,6 +483,7 @@ def run_steps(
     cp, ad, bd, crow_a, tp = borrow(cp), borrow(ad), borrow(bd), borrow(crow_a), borrow(tp)
     line, x, sx, swork, g0, g1 = borrow(line), borrow(x), borrow(sx), borrow(swork), borrow(g0), borrow(g1)
     srow, sp, wall, bounds, pending = borrow(srow), borrow(sp), borrow(wall), borrow(bounds), borrow(pending)
+    weights, past = borrow(weights), borrow(past)
     st, target, command, measured = borrow(st), borrow(target), borrow(command), borrow(measured)
     true, valve, force, response = borrow(true), borrow(valve), borrow(force), borrow(response)
     fed_back, result, channels, draws = borrow(fed_back), borrow(result), borrow(channels), borrow(draws)
@@ -548,6 +561,12 @@ def run_steps(
                 pending[pos, 0], pending[pos, 1], pending[pos, 2] = c0, c1, c2
                 st[S_PEND_POS] = (pos + 1) % latency
                 c0, c1, c2 = h0, h1, h2
+            if weights.size:  # the FIR compensation of the late command, as stst.compensation._FIR
+                c0, c1, c2 = (
+                    _fir(weights, past, 0, c0),
+                    _fir(weights, past, 1, c1),
+                    _fir(weights, past, 2, c2),
+                )
             command[j, 0], command[j, 1], command[j, 2] = c0, c1, c2
             m = i * n + k + 1  # the sample reached
             if ideal:

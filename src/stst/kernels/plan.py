@@ -42,6 +42,7 @@ __all__ = [
     "specimen_plan",
     "table_plan",
     "controller_plan",
+    "compensation_plan",
     "limits_plan",
 ]
 
@@ -429,6 +430,23 @@ def controller_plan(controller) -> tuple[int, np.ndarray]:
         raise NoKernel(f"the controller {type(controller).__name__} has no compiled kernel")
     form = declared()
     return form.kind, np.ascontiguousarray(form.params, dtype=float)
+
+
+def compensation_plan(compensation) -> np.ndarray:
+    """The FIR weights of a test's delay compensation (:class:`~stst.compensation.CommandCompensation`); empty for none.
+
+    Examples
+    --------
+    >>> from stst.compensation import CommandCompensation, InverseCompensation
+    >>> compensation_plan(CommandCompensation(InverseCompensation(1 / 2048, 3 / 2048))).tolist()
+    [3.0, -2.0]
+    >>> compensation_plan(None).size
+    0
+    """
+    if compensation is None:
+        return np.zeros(0)
+    form = _form(compensation.block, "compensation_form", "compensation")
+    return np.ascontiguousarray(form.weights, dtype=float)
 
 
 def limits_plan(limits) -> tuple[bool, np.ndarray]:

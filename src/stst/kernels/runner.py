@@ -33,7 +33,14 @@ import scipy.sparse
 
 from stst.envelope import COMMAND_CHECKS, LIMIT_NAMES, LIMIT_UNITS, Trip, padded_rows, ramp_to_rest
 from stst.kernels import NoKernel, require_numba
-from stst.kernels.plan import controller_plan, limits_plan, sensor_plan, specimen_plan, table_plan
+from stst.kernels.plan import (
+    compensation_plan,
+    controller_plan,
+    limits_plan,
+    sensor_plan,
+    specimen_plan,
+    table_plan,
+)
 from stst.profiles import PROFILES
 
 __all__ = ["OBSERVED_CHUNK_S", "check_compilable", "compiled_refusal", "run_compiled", "ground_at"]
@@ -42,8 +49,7 @@ __all__ = ["OBSERVED_CHUNK_S", "check_compilable", "compiled_refusal", "run_comp
 def _plans(test, numba: bool = True):
     if getattr(test.integrator, "integrator_form", None) is None:
         raise NoKernel(f"the integrator {type(test.integrator).__name__} has no compiled kernel")
-    if test.compensation is not None:
-        raise NoKernel(f"the compensation {type(test.compensation.block).__name__} has no compiled kernel")
+    weights = compensation_plan(test.compensation)
     if numba:
         require_numba()
     s = test.structure
@@ -51,8 +57,8 @@ def _plans(test, numba: bool = True):
         raise NoKernel("a sparse numerical substructure has no compiled hybrid loop yet")
     specimen = specimen_plan(test.specimen, 1.0 / test.fs)
     if test.ideal:
-        return specimen, None, None
-    return specimen, table_plan(test.table), controller_plan(test.controller)
+        return specimen, None, None, weights
+    return specimen, table_plan(test.table), controller_plan(test.controller), weights
 
 
 def ground_at(ground, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -179,7 +185,7 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
     """
     from stst.kernels import loop
 
-    spec, tplan, ctrl = _plans(test)
+    spec, tplan, ctrl, weights = _plans(test)
     target, command, measured, true, valve, force, response, fed_back = signals
     g_a, g_v, g_d, c_a, c_v, c_d, ag_slow = grounds
     n, dt, fs = test.n, test.dt, test.fs
@@ -211,8 +217,9 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
         np.zeros(ad.shape[0]),  # the table's state
         np.zeros(spec.phi.shape[0]),  # the specimen's state
         np.zeros((max(1, test.latency_samples), 3)),  # commands held by the latency
+        np.zeros((3, max(1, weights.size))),  # the compensation's past commands d, v, a (newest first)
     )
-    cdm_d, cdm_d_prev, line, x, sx, pending = state
+    cdm_d, cdm_d_prev, line, x, sx, pending, past = state
     if spec.state0 is not None:
         sx = spec.state0.copy()
     swork = np.zeros_like(sx) if spec.work_size is None else np.zeros(spec.work_size)
@@ -238,7 +245,7 @@ def run_compiled(test, steps: int, signals: tuple, grounds: tuple, progress=None
             g_a, g_v, g_d, c_a, c_v, c_d, ag_slow,
             ckind, cparams, ad_t, bd, row_a, load_gain, tparams, line, x,
             sx, swork, phi_t, spec.g0, spec.g1, spec.row, spec.params, spec.wall,
-            watched, bounds, pending, st, sensors.channels, sensors.draws,
+            watched, bounds, pending, weights, past, st, sensors.channels, sensors.draws,
             target, command, measured, true, valve, force, response, fed_back, result, scratch,
         )  # fmt: skip
         if status == loop.STATUS_OK and i0 < steps:
