@@ -104,7 +104,8 @@ def least_damped_mode(d, n_pairs, dt=1 / FS, start_s=1.5, every_s=1 / 64):
 
 
 # HybridTest/loop_matrix options of each case (servo: the TVCM-VPF table; steps: Δt in samples of
-# 1/fs; sloshing damping 0.5 % unless given), and the map's ln(ρ)/Δt [1/s]
+# 1/fs; sloshing damping 0.5 % unless given), and the map's ln(ρ)/Δt [1/s]. Every case is on one side
+# of ρ = 1 by at least 0.08 1/s.
 GROWTH_CASES = {
     # ideal table: stable without latency (-0.0530 1/s); 32 samples (15.6 ms) late it grows: +0.1346
     "ideal-late": {"latency": 32, "zeta": 0.005},
@@ -120,6 +121,16 @@ GROWTH_CASES = {
     "servo-late-led": {"servo": True, "latency": 8, "zeta": 0.02, "lead": 0.02},
     # led 20 ms along the cubic, whose jerk term then counts: +0.1844
     "servo-late-led-cubic": {"servo": True, "latency": 8, "zeta": 0.02, "lead": 0.02, "profile": "cubic"},
+    # the paper's Δt = 8/fs = 1/256 s on the TVCM-VPF table, 8 commands held per step: -0.1409
+    "servo-coarse": {"servo": True, "steps": 8, "zeta": 0.02},
+    # the same along the cubic: -0.1405
+    "servo-coarse-cubic": {"servo": True, "steps": 8, "zeta": 0.02, "profile": "cubic"},
+    # and 4 samples late: -0.1132
+    "servo-coarse-late": {"servo": True, "steps": 8, "latency": 4, "zeta": 0.02},
+    # and led 20 ms along the parabola: +0.1500
+    "servo-coarse-led": {"servo": True, "steps": 8, "zeta": 0.02, "lead": 0.02},
+    # ideal table at Δt = 8/fs, 32 samples late: +0.1521
+    "ideal-coarse-late": {"steps": 8, "latency": 32, "zeta": 0.005},
 }
 
 
@@ -200,12 +211,12 @@ def test_the_map_says_where_the_paper_tests_can_run():
 def test_bad_input():
     with pytest.raises(ParameterError, match="lead_s"):
         loop_matrix(paper_frame(), tank(), 24, 1 / FS, lead_s=0.01)
-    with pytest.raises(ParameterError, match="dt: expected 1/fs"):
+    with pytest.raises(ParameterError, match="whole multiple"):  # Δt must be whole controller samples
         loop_matrix(
             paper_frame(),
             tank(),
             24,
-            2 / FS,
+            1.5 / FS,
             table=paper_table(),
             controller=make_controller(TABLE1_GAINS, FS),
         )

@@ -10,10 +10,15 @@ whether free vibrations of the coupled test decay (< 1) or grow (> 1).
 :func:`stability_map` evaluates it over a grid of latency and sloshing damping:
 the map of where a substructure test of this structure can run at all.
 
-Scope: Δt = 1/fs (one controller sample per integration step) for a servo
-table; any Δt that is a multiple of 1/fs for an ideal table without latency.
-Profiles ``'quadratic'`` (the paper's) and ``'cubic'``. The map is of the loop
-:class:`~stst.hybrid.HybridTest` runs, and is tested against it.
+Scope: any Δt that is a whole number n of controller samples 1/fs, for the
+servo table and the ideal one, with or without a latency (in samples) and a
+lead: within a step the map runs the n samples as the command stream gives
+them (a servo table holds each command over its sample, an immediate table
+reaches it at the sample's end). Profiles ``'quadratic'`` (the paper's) and
+``'cubic'``. The map is of the loop :class:`~stst.hybrid.HybridTest` runs, and
+is tested against it (``tests/test_stability.py``: the growth rate and
+frequency of the simulated free response, at Δt = 1/fs and at the paper's
+8/fs).
 
 Examples
 --------
@@ -77,6 +82,7 @@ def loop_matrix(
     latency_samples: int = 0,
     lead_s: float = 0.0,
     rigid_mass: float = 0.0,
+    fs: float | None = None,
 ) -> np.ndarray:
     """The one-step map z_{i+1} = Φ z_i of the free STST (no ground motion).
 
@@ -91,14 +97,14 @@ def loop_matrix(
     dt : float
         Integration step [s].
     table : ShakingTable, optional
-        The servo table (then ``controller`` is required and Δt must be 1/fs);
-        an ideal table stepping at 2048 Hz if omitted.
+        The servo table (then ``controller`` is required); an ideal table
+        stepping at 2048 Hz if omitted.
     controller : PIDController or TVCController, optional
         The table's controller.
     profile : {'quadratic', 'cubic'}
         Command profile.
     latency_samples : int
-        Command delay [samples] (Δt = 1/fs only).
+        Command delay [controller samples].
     lead_s : float
         Delay compensation [s] along the profile, as :class:`~stst.hybrid.HybridTest`'s
         ``lead_s`` (a servo table only).
@@ -106,6 +112,9 @@ def loop_matrix(
         Mass [kg] whose inertia at the table's acceleration is fed back besides
         the water's (e.g. the tank shells and plate-mass error a force
         measurement table leaves in, times the force scale).
+    fs : float, optional
+        The ideal table's controller rate [Hz], 2048 Hz by default (a servo
+        table's is its own).
 
     Returns
     -------
@@ -137,12 +146,13 @@ def loop_matrix(
         raise ParameterError(
             "table", "a table without control-structure interaction (table_mass_kg None)", table
         )
-    fs = 2048.0 if table is None else table.fs
+    if table is None:
+        fs = 2048.0 if fs is None else check_positive("fs", fs)
+    else:
+        fs = table.fs
     n = samples_per_step(dt, fs)
     if table is not None and controller is None:
         raise ParameterError("controller", "a controller for the servo table", None)
-    if n > 1 and (table is not None or latency):
-        raise ParameterError("dt", f"1/fs = {1 / fs:g} s for a servo table or a latency", dt)
     T = dt / n
     phi_t, g0_t, g1_t, row_t, rigid_t = _tld_blocks(tld, count, T)
     rigid_t += rigid_mass
@@ -168,54 +178,48 @@ def loop_matrix(
         a = (d_next[k] - 2 * d[k] + d_prev[k]) / dt**2
         jerk = (a - a_prev) / dt if profile == "cubic" else 0.0
         v0 = v - jerk * dt**2 / 6
+
+        def profile_at(tau: float) -> np.ndarray:  # the step's command profile (d, v, a) at τ
+            return np.array(
+                [
+                    d[k] + v0 * tau + 0.5 * a * tau**2 + jerk * tau**3 / 6,
+                    v0 + a * tau + 0.5 * jerk * tau**2,
+                    a + jerk * tau,
+                ]
+            )
+
         out = np.zeros(size)
-        if servo is None:
-            accel = a + jerk * np.arange(1, n + 1) * T  # the ideal table along the step
-            if latency:
-                line = part(z, 6).reshape(latency, 3)
-                accel = np.array([line[0, 2]])
-                new_line = np.vstack(
-                    [line[1:], [[d_next[k], v0 + a * dt + 0.5 * jerk * dt**2, a + jerk * dt]]]
-                )
-                out[offsets[6] : offsets[7]] = new_line.ravel()
-            for m in range(n):
-                previous = a_table if m == 0 else accel[m - 1]
-                x = phi_t @ x + g0_t * previous + g1_t * accel[m]
-            a_new = accel[-1]
-        else:
+        line = part(z, 6).reshape(latency, 3) if latency else None
+        previous = a_table  # the table's acceleration at the last sample
+        if servo is not None:
             ad, bu, c, ac, bc, cc, dc = servo
-            n_p = ad.shape[0]
             xs = part(z, 5)
-            xp, xc = xs[:n_p], xs[n_p:]
-            ref = m_to_mm(
-                np.array(
-                    [
-                        d[k] + v0 * lead + 0.5 * a * lead**2 + jerk * lead**3 / 6,
-                        v0 + a * lead + 0.5 * jerk * lead**2,
-                        a + jerk * lead,
-                    ]
-                )
-            )
-            if latency:
-                line = part(z, 6).reshape(latency, 3)
-                ref, new_line = line[0], np.vstack([line[1:], ref])
-                out[offsets[6] : offsets[7]] = new_line.ravel()
-            y = c @ xp
-            u = (
-                float(cc @ xc + dc[0, :3] @ ref + dc[0, 3:] @ y)
-                if xc.size
-                else float(dc[0, :3] @ ref + dc[0, 3:] @ y)
-            )
-            xp_next = ad @ xp + bu * u
-            xc_next = ac @ xc + bc[:, :3] @ ref + bc[:, 3:] @ y if xc.size else xc
-            a_new = mm_to_m(float(c[2] @ xp_next))
-            x = phi_t @ x + g0_t * a_table + g1_t * a_new
-            out[offsets[5] : offsets[6]] = np.concatenate([xp_next, xc_next])
+            xp, xc = xs[: ad.shape[0]], xs[ad.shape[0] :]
+        for m in range(n):  # the step's samples, as the command stream gives them (stst.loop.CommandStream)
+            if servo is None:  # an immediate table reaches the command at the sample's end
+                command = profile_at((m + 1) * T)
+            else:  # a servo table holds the command over the sample, led along the profile
+                command = m_to_mm(profile_at(m * T + lead))
+            if latency:  # the command of `latency` samples ago leaves the line
+                command, line = line[0], np.vstack([line[1:], command])
+            if servo is None:
+                a_new = command[2]
+            else:
+                y = c @ xp
+                u = float(dc[0, :3] @ command + dc[0, 3:] @ y) + (float(cc @ xc) if xc.size else 0.0)
+                xp, xc = ad @ xp + bu * u, (ac @ xc + bc[:, :3] @ command + bc[:, 3:] @ y if xc.size else xc)
+                a_new = mm_to_m(float(c[2] @ xp))
+            x = phi_t @ x + g0_t * previous + g1_t * a_new
+            previous = a_new
+        if servo is not None:
+            out[offsets[5] : offsets[6]] = np.concatenate([xp, xc])
+        if latency:
+            out[offsets[6] : offsets[7]] = line.ravel()
         out[offsets[0] : offsets[1]] = d_next
         out[offsets[1] : offsets[2]] = d
         out[offsets[2]] = a
         out[offsets[3] : offsets[4]] = x
-        out[offsets[4]] = a_new
+        out[offsets[4]] = previous
         return out
 
     eye = np.eye(size)
@@ -242,7 +246,7 @@ def stability_map(
     count : float
         Tanks fed back.
     dt : float
-        Integration step [s] (1/fs).
+        Integration step [s], a whole number of controller samples.
     latencies : list of int
         Command delays [samples].
     damping_ratios : list of float
