@@ -29,7 +29,7 @@ def cli_growth_rate(*options, png=None):
 
 
 def simulated_roof(
-    table, controller, zeta, *, latency=0, profile="quadratic", lead=0.0, seconds=4.0, pulse_s=0.1
+    table, controller, zeta, *, latency=0, profile="quadratic", lead=0.0, seconds=4.0, pulse_s=0.1, dt=1 / FS
 ):
     """The roof's free vibration in the reference loop (engine='python') after one sine cycle of ground pulse.
 
@@ -45,7 +45,7 @@ def simulated_roof(
         tld,
         table,
         controller,
-        dt=1 / FS,
+        dt=dt,
         profile=profile,
         latency_samples=latency,
         lead_s=lead,
@@ -55,19 +55,19 @@ def simulated_roof(
     return test.run(integrate(GroundMotion(acc, 1 / FS), baseline="none"))["slow"]["d_roof"]
 
 
-def least_damped_rate(d, n_pairs, start_s=1.5, step=32):
+def least_damped_rate(d, n_pairs, start_s=1.5, step=32, dt=1 / FS):
     """Growth rate [1/s] of the slowest-decaying component of a free response, and the fit's residual.
 
     Linear prediction (Prony), as in tests/test_stability.py: the tail of a sum of ``n_pairs``
     damped oscillations, sampled every ``step`` samples, obeys x[k] = Σ_{i=1..2n} c_i x[k-i]; the
     largest root z of the predictor's polynomial gives ln|z|·FS/step.
     """
-    x = d[int(round(start_s * FS)) :: step]
+    x = d[int(round(start_s / dt)) :: step]
     p = 2 * n_pairs
     past = np.column_stack([x[p - i - 1 : x.size - i - 1] for i in range(p)])
     coef, *_ = np.linalg.lstsq(past, x[p:], rcond=None)
     residual = np.linalg.norm(past @ coef - x[p:]) / np.linalg.norm(x[p:])
-    return np.log(np.max(np.abs(np.roots(np.concatenate([[1.0], -coef]))))) * FS / step, residual
+    return np.log(np.max(np.abs(np.roots(np.concatenate([[1.0], -coef]))))) / (dt * step), residual
 
 
 def test_json_growth_rate_matches_the_simulated_test(tmp_path):
@@ -106,6 +106,22 @@ def test_json_growth_rate_of_a_diverging_test_matches_the_simulated_test():
     )
     k1, k2 = int(0.03 * FS), int(0.08 * FS)
     assert rate == pytest.approx(np.log(abs(d[k2] / d[k1])) * FS / (k2 - k1), rel=1e-6)
+
+
+def test_a_coarser_integration_step_matches_the_simulated_test():
+    # Δt = 8/fs = 1/256 s on the TVCM-VPF table, 4 samples late, sloshing damping 2 %: stable, about
+    # -0.113 1/s. Reference: the simulated test at that Δt (interlock off), its free response fitted
+    # over 1.5-4 s (8 mode pairs, every 4th step): tolerance 1e-4 1/s, where one sample of latency
+    # moves the rate by some 0.007 1/s
+    rate = cli_growth_rate(
+        "--table", "tvcm-vpf", "--latency", "4", "--damping", "0.02", "--dt-s", "0.00390625"
+    )
+    assert rate < -0.05
+    ctrl = make_controller(TABLE1_GAINS, FS)
+    d = simulated_roof(paper_table(limits=None), ctrl, 0.02, latency=4, dt=1 / 256)
+    sim_rate, residual = least_damped_rate(d, n_pairs=8, step=4, dt=1 / 256)
+    assert residual < 1e-8
+    assert rate == pytest.approx(sim_rate, abs=1e-4)
 
 
 def test_unknown_table_is_refused():

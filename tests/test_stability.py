@@ -121,7 +121,7 @@ GROWTH_CASES = {
     "servo-late-led": {"servo": True, "latency": 8, "zeta": 0.02, "lead": 0.02},
     # led 20 ms along the cubic, whose jerk term then counts: +0.1844
     "servo-late-led-cubic": {"servo": True, "latency": 8, "zeta": 0.02, "lead": 0.02, "profile": "cubic"},
-    # the paper's Δt = 8/fs = 1/256 s on the TVCM-VPF table, 8 commands held per step: -0.1409
+    # Δt = 8/fs = 1/256 s (the real-time rehearsal's) on the TVCM-VPF table, 8 commands per step: -0.1409
     "servo-coarse": {"servo": True, "steps": 8, "zeta": 0.02},
     # the same along the cubic: -0.1405
     "servo-coarse-cubic": {"servo": True, "steps": 8, "zeta": 0.02, "profile": "cubic"},

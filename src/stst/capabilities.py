@@ -95,7 +95,7 @@ FEATURES: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("command", "hold profile", {"test": {"profile": "hold"}}),
     ("command", "latency (2 samples)", {"test": {"latency_samples": 2}}),
     ("command", "lead (7.5 ms)", {"test": {"lead_s": 0.0075}}),
-    ("command", "Δt = 8/fs (the paper's 1/256 s)", {"test": {"dt_s": 1 / 256}}),
+    ("command", "Δt = 8/fs (1/256 s, the real-time rehearsal's)", {"test": {"dt_s": 1 / 256}}),
     (
         "compensation",
         "polynomial",

@@ -17,8 +17,7 @@ them (a servo table holds each command over its sample, an immediate table
 reaches it at the sample's end). Profiles ``'quadratic'`` (the paper's) and
 ``'cubic'``. The map is of the loop :class:`~stst.hybrid.HybridTest` runs, and
 is tested against it (``tests/test_stability.py``: the growth rate and
-frequency of the simulated free response, at Δt = 1/fs and at the paper's
-8/fs).
+frequency of the simulated free response, at Δt = 1/fs and at 8/fs).
 
 Examples
 --------

@@ -30,10 +30,16 @@ def stability(
     damping: Annotated[list[float] | None, typer.Option(help="Sloshing damping ratio (repeatable).")] = None,
     lead: Annotated[float, typer.Option(help="Delay compensation [s] (servo tables).")] = 0.0,
     profile: Annotated[str, typer.Option(help="Targets: quadratic (the paper's) or cubic.")] = "quadratic",
+    dt: Annotated[
+        float | None,
+        typer.Option(
+            "--dt-s", help="Integration step [s]: whole samples of 1/2048 s (default 1/2048 s, the paper's)."
+        ),
+    ] = None,
     png: Annotated[Path | None, typer.Option(help="Also draw the map to this PNG file.")] = None,
     json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Growth rate ln(ρ)·fs of the least damped free vibration of the paper's STST (Δt = 1/2048 s).
+    """Growth rate ln(ρ)/Δt of the least damped free vibration of the paper's STST (Δt = 1/2048 s by default).
 
     Negative: free vibrations decay and the test can run; positive: it grows.
     Frame of §4.2.2, 24 linear tanks, the calibrated table under the chosen controller.
@@ -47,6 +53,7 @@ def stability(
     from stst.table import PAPER_FS_HZ, paper_table
 
     check_choice("table", table, TABLES)
+    step = PAPER_DT_S if dt is None else dt
     if png is not None:
         check_output_file("png", png)
     latencies = latency or [0, 2, 4, 8, 12, 16]
@@ -63,12 +70,12 @@ def stability(
             paper_frame(),
             lambda z: LinearTLD(paper_tank(), n_modes=5, damping_ratios=z),
             24,
-            PAPER_DT_S,
+            step,
             latencies,
             ratios,
             **options,
         )
-        rate = np.log(grid) * PAPER_FS_HZ
+        rate = np.log(grid) / step
         if png is not None:
             from stst.plots import save, stability_figure
 
@@ -78,13 +85,14 @@ def stability(
         print_json(
             {
                 "table": table,
+                "dt_s": step,
                 "latency_samples": latencies,
                 "damping_ratios": ratios,
                 "growth_rate_per_s": rate,
             }
         )
         return
-    out = Table(title=f"{table}: growth rate of free vibrations (1/s); > 0 is unstable")
+    out = Table(title=f"{table}, Δt = {step:g} s: growth rate of free vibrations (1/s); > 0 is unstable")
     out.add_column("latency (samples)", justify="right")
     for z in ratios:
         out.add_column(f"ζ = {100 * z:g} %", justify="right")
