@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 
+from stst.compensation import InverseCompensation, PolynomialExtrapolation
 from stst.control import PAPER_PID_GAINS, TABLE1_GAINS, make_controller, spectral_radius
 from stst.errors import ParameterError
 from stst.hybrid import HybridTest
 from stst.ideal_table import IdealTable
 from stst.motions import GroundMotion, integrate
-from stst.specimens import LinearTLD, Replicated, paper_tank
+from stst.specimens import LinearOscillator, LinearTLD, Replicated, RigidMass, paper_tank
 from stst.stability import loop_matrix, stability_map
 from stst.structure import paper_frame
 from stst.table import paper_table
@@ -56,7 +57,18 @@ def test_pid_loop_growth_rate_matches_the_simulated_test():
 
 
 def free_response(
-    table, controller, tld, *, dt=1 / FS, latency=0, profile="quadratic", lead=0.0, seconds=4.0, pulse_s=0.1
+    table,
+    controller,
+    tld,
+    *,
+    dt=1 / FS,
+    latency=0,
+    profile="quadratic",
+    lead=0.0,
+    seconds=4.0,
+    pulse_s=0.1,
+    count=24,
+    compensation=None,
 ):
     """The roof's free vibration (at 1/dt) in the reference loop (engine='python') after a ground pulse.
 
@@ -69,13 +81,14 @@ def free_response(
     ground = integrate(GroundMotion(acc, 1 / FS), baseline="none")
     test = HybridTest(
         paper_frame(),
-        Replicated(tld, 24),
+        Replicated(tld, count),
         table,
         controller,
         dt=dt,
         profile=profile,
         latency_samples=latency,
         lead_s=lead,
+        compensation=compensation,
         allow_unstable=True,
         engine="python",
     )
@@ -131,6 +144,26 @@ GROWTH_CASES = {
     "servo-coarse-led": {"servo": True, "steps": 8, "zeta": 0.02, "lead": 0.02},
     # ideal table at Δt = 8/fs, 32 samples late: +0.1521
     "ideal-coarse-late": {"steps": 8, "latency": 32, "zeta": 0.005},
+    # other linear units, from the form they declare (specimen_form): a 100 kg rigid mass on the
+    # TVCM-VPF table, 8 samples late: -0.2681
+    "servo-mass-late": {"servo": True, "latency": 8, "unit": "mass"},
+    # a 100 kg oscillator on the table at 6.2 Hz (1.5e5 N/m, 200 N s/m): +0.8997
+    "servo-oscillator": {"servo": True, "unit": "oscillator"},
+    # FIR delay compensation on the late command, from the weights the block declares: the TVCM-VPF
+    # table 8 samples late, compensated 7.7 ms by the order-2 polynomial: -0.1186
+    "servo-late-polynomial": {"servo": True, "latency": 8, "zeta": 0.02, "compensation": "polynomial"},
+    # and by the inverse compensation: -0.1523
+    "servo-late-inverse": {"servo": True, "latency": 8, "zeta": 0.02, "compensation": "inverse"},
+}
+
+COMPENSATIONS = {  # blocks at 1/fs, delay 7.7 ms (the table's at 2 Hz)
+    "polynomial": lambda: PolynomialExtrapolation(1 / FS, 0.0077, order=2),
+    "inverse": lambda: InverseCompensation(1 / FS, 0.0077),
+}
+
+UNITS = {  # a unit of its own instead of the tanks, fed back once, and its lightly damped mode pairs
+    "mass": (lambda: RigidMass(100.0), 1, 3),
+    "oscillator": (lambda: LinearOscillator(100.0, 1.5e5, 200.0), 1, 4),
 }
 
 
@@ -153,20 +186,36 @@ def test_latency_and_cubic_targets_growth_rate_matches_the_simulated_test(case):
         options.get("profile", "quadratic"),
         options.get("steps", 1) / FS,
     )
-    tld = tank(zeta)
+    if "unit" in options:
+        make, count, pairs = UNITS[options["unit"]]
+        tld = make()
+    else:
+        tld, count, pairs = tank(zeta), 24, 3 + tank(zeta).omegas.size
     if servo:
         # the map ignores the envelope; the simulated test runs with the interlock off
         table, ctrl = paper_table(limits=None), make_controller(TABLE1_GAINS, FS)
         extra = {"table": paper_table(), "controller": ctrl, "lead_s": lead}
     else:
         table, ctrl, extra = IdealTable(FS), None, {}
-    phi = loop_matrix(paper_frame(), tld, 24, dt, profile=profile, latency_samples=latency, **extra)
+    block = COMPENSATIONS[options["compensation"]] if "compensation" in options else None
+    extra["compensation"] = None if block is None else block()
+    phi = loop_matrix(paper_frame(), tld, count, dt, profile=profile, latency_samples=latency, **extra)
     eig = np.linalg.eigvals(phi)
     z = eig[np.argmax(np.abs(eig))]
     rate = np.log(spectral_radius(phi)) / dt
     assert abs(rate) > 0.08  # clearly stable or clearly unstable
-    d = free_response(table, ctrl, tld, dt=dt, latency=latency, profile=profile, lead=lead)
-    sim_rate, sim_hz, residual = least_damped_mode(d, n_pairs=3 + tld.omegas.size, dt=dt)
+    d = free_response(
+        table,
+        ctrl,
+        tld,
+        dt=dt,
+        latency=latency,
+        profile=profile,
+        lead=lead,
+        count=count,
+        compensation=None if block is None else block(),
+    )
+    sim_rate, sim_hz, residual = least_damped_mode(d, n_pairs=pairs, dt=dt)
     assert residual < 1e-8  # the tail is a sum of free modes: the fit's premise holds
     assert sim_rate == pytest.approx(rate, abs=1e-4)
     # and it is the same mode: frequency to 1e-3 Hz (the fit gives it to about 1e-8 Hz)

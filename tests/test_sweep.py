@@ -123,7 +123,8 @@ def test_a_refused_run_is_recorded_as_refused_and_the_others_complete(cluster, t
     assert table["status"].tolist() == ["ok", "refused", "ok"]
     assert "specimen.mass_kg" in table["error"][1]
     assert table["peak_interface_d_m"].notna().tolist() == [True, False, True]
-    assert table["spectral_radius"].isna().all()  # a rigid mass is not a linear TLD
+    # a rigid mass on an ideal table has a one-step map (its declared UnitForm): the runs that ran have ρ
+    assert table["spectral_radius"].notna().tolist() == [True, False, True]
 
 
 def test_a_killed_sweep_resumes_with_each_run_once(cluster, tmp_path):

@@ -386,10 +386,11 @@ def test_the_report_of_a_saltelli_sweep_has_the_maps_and_the_sobol_indices(clust
     assert spec.report.sobol and spec.report.map == ("specimen.mass_kg", "motion.pga_m_s2")
     run_sweep(spec, tmp_path, scheduler=cluster)
     written = write_report(spec, tmp_path)
-    assert [p.name for p in written["files"]] == ["accuracy_map.png", "sobol_indices.png", "report.html"]
+    names = ["stability_map.png", "accuracy_map.png", "sobol_indices.png", "report.html"]
+    assert [p.name for p in written["files"]] == names  # a rigid mass has a one-step map: a stability map too
     assert all(p.is_file() for p in _linked(written["report"]))
     html = written["report"].read_text(encoding="utf-8")
-    assert "Sobol&#x27; indices of peak_interface_d_m" in html and "No stability map" in html
+    assert "Sobol&#x27; indices of peak_interface_d_m" in html and "No stability map" not in html
     rows = sobol_table(read_results(tmp_path), spec, "peak_interface_d_m")
     # the peak displacement scales with the PGA: it carries nearly all the variance
     by = {r["parameter"]: r for r in rows}

@@ -5,7 +5,9 @@ discrete-time system. :func:`loop_matrix` assembles its one-step map over an
 integration step Δt — the CDM's two displacement vectors, the last acceleration
 target, the table (ideal, or the sampled servo loop of
 :func:`~stst.control.discrete_closed_loop`'s matrices with the controller), the
-command delay line and the sloshing modes — and :func:`stst.control.spectral_radius` says
+command delay line, an FIR delay compensation and the specimen unit's states
+(the :class:`~stst.forms.UnitForm` it declares: the sloshing modes of a linear
+tank, a rigid mass, an oscillator on the table) — and :func:`stst.control.spectral_radius` says
 whether free vibrations of the coupled test decay (< 1) or grow (> 1).
 :func:`stability_map` evaluates it over a grid of latency and sloshing damping:
 the map of where a substructure test of this structure can run at all.
@@ -34,10 +36,10 @@ from __future__ import annotations
 import numpy as np
 
 from stst.control import spectral_radius
-from stst.errors import ParameterError, check_choice, check_nonnegative, check_positive
+from stst.errors import Described, ParameterError, check_choice, check_nonnegative, check_positive
+from stst.forms import UnitForm
 from stst.integrators import cdm_coefficients, stability_limit
 from stst.profiles import samples_per_step
-from stst.specimens import LinearTLD, foh_matrices
 from stst.structure import Structure
 from stst.units import m_to_mm, mm_to_m
 
@@ -46,20 +48,46 @@ __all__ = ["loop_matrix", "stability_map"]
 _PROFILES = ("quadratic", "cubic")
 
 
-def _tld_blocks(tld: LinearTLD, count: float, T: float):
-    n = tld.omegas.size
-    A = np.block(
-        [
-            [np.zeros((n, n)), np.eye(n)],
-            [-np.diag(tld.omegas**2), -np.diag(2 * tld.damping_ratios * tld.omegas)],
-        ]
-    )
-    B = np.concatenate([np.zeros(n), -np.ones(n)])[:, None]
-    phi, g0, g1 = foh_matrices(A, B, T)
-    masses = tld.tank.water_mass * tld.mass_fractions
-    row = np.concatenate([masses * tld.omegas**2, masses * 2 * tld.damping_ratios * tld.omegas])
-    rigid = tld.tank.water_mass - float(masses.sum())
-    return phi, g0[:, 0], g1[:, 0], count * row, count * rigid
+def _unit_blocks(unit, count: float, T: float):
+    """The specimen unit's declared linear form at the sample period T (:class:`~stst.forms.UnitForm`), × count.
+
+    Its force on the table, ``count·(row·x + da·a)``, may not depend on the table's displacement or
+    velocity (the map carries the table's acceleration only).
+    """
+    declared = getattr(unit, "specimen_form", None)
+    if declared is None:
+        why = getattr(unit, "not_compiled_because", "not a linear model")
+        raise ParameterError(
+            "specimen", f"a linear specimen unit (one that declares specimen_form; {why})", unit
+        )
+    form = declared(T)
+    if not isinstance(form, UnitForm):
+        raise ParameterError(
+            "specimen", "a linear specimen unit (a nonlinear tank has no one-step map)", unit
+        )
+    dd, dv, da = form.direct
+    if dd != 0.0 or dv != 0.0:
+        expected = (
+            "a unit whose force has no term in the table's displacement or velocity (e.g. not grounded)"
+        )
+        raise ParameterError("specimen", expected, unit)
+    if any(form.amplitude_damping):
+        raise ParameterError("specimen", "no amplitude-dependent damping (it is not linear)", unit)
+    size = form.phi.shape[0]
+    phi = form.phi if size else np.zeros((0, 0))
+    return phi, form.g0, form.g1, -count * form.row, count * da
+
+
+def _compensation_weights(compensation) -> np.ndarray:
+    """The FIR weights of a compensation block (empty for none); an adaptive block is refused."""
+    if compensation is None:
+        return np.zeros(0)
+    block = getattr(compensation, "block", compensation)  # a CommandCompensation, or the block itself
+    declared = getattr(block, "compensation_form", None)
+    if declared is None:
+        expected = "an FIR compensation block (an adaptive one is not time-invariant: no one-step map)"
+        raise ParameterError("compensation", expected, Described(type(block).__name__))
+    return np.asarray(declared().weights, dtype=float)
 
 
 def _servo_blocks(table, controller):
@@ -71,7 +99,7 @@ def _servo_blocks(table, controller):
 
 def loop_matrix(
     structure: Structure,
-    tld: LinearTLD,
+    tld,
     count: float,
     dt: float,
     *,
@@ -82,6 +110,7 @@ def loop_matrix(
     lead_s: float = 0.0,
     rigid_mass: float = 0.0,
     fs: float | None = None,
+    compensation=None,
 ) -> np.ndarray:
     """The one-step map z_{i+1} = Φ z_i of the free STST (no ground motion).
 
@@ -89,10 +118,13 @@ def loop_matrix(
     ----------
     structure : Structure
         Numerical substructure.
-    tld : LinearTLD
-        One tank's linear model.
+    tld : LinearTLD or another linear specimen unit
+        One unit's linear model: a block that declares its
+        :class:`~stst.forms.UnitForm` (``specimen_form``; a linear tank, a
+        rigid mass, the NSD tank's TMD, an oscillator on the table), whose
+        force has no term in the table's displacement or velocity.
     count : float
-        Tanks whose force is fed back (24 for the paper: 4 on the table × 6).
+        Units whose force is fed back (24 for the paper: 4 tanks on the table × 6).
     dt : float
         Integration step [s].
     table : ShakingTable, optional
@@ -114,6 +146,11 @@ def loop_matrix(
     fs : float, optional
         The ideal table's controller rate [Hz], 2048 Hz by default (a servo
         table's is its own).
+    compensation : block, optional
+        A delay compensation block on the late command that is an FIR filter
+        (it declares :meth:`compensation_form`: ``PolynomialExtrapolation``,
+        ``InverseCompensation``, made at 1/fs), as :class:`~stst.hybrid.HybridTest`'s
+        ``compensation``.
 
     Returns
     -------
@@ -153,7 +190,7 @@ def loop_matrix(
     if table is not None and controller is None:
         raise ParameterError("controller", "a controller for the servo table", None)
     T = dt / n
-    phi_t, g0_t, g1_t, row_t, rigid_t = _tld_blocks(tld, count, T)
+    phi_t, g0_t, g1_t, row_t, rigid_t = _unit_blocks(tld, count, T)
     rigid_t += rigid_mass
     A_inv, B, D = cdm_coefficients(structure.M, structure.C, structure.K, dt)
     e = structure.interface_vector
@@ -161,8 +198,10 @@ def loop_matrix(
     nd, nt = structure.n_dof, phi_t.shape[0]
     servo = None if table is None else _servo_blocks(table, controller)
     n_servo = 0 if servo is None else servo[0].shape[0] + servo[3].shape[0]
-    # state: d_i, d_{i-1}, a^I_{i-1}, TLD x, table acceleration at t_i, servo states, delay line
-    sizes = [nd, nd, 1, nt, 1, n_servo, 3 * latency]
+    weights = _compensation_weights(compensation)
+    # state: d_i, d_{i-1}, a^I_{i-1}, unit x, table acceleration at t_i, servo states, delay line, the
+    # compensation's past commands (newest first)
+    sizes = [nd, nd, 1, nt, 1, n_servo, 3 * latency, 3 * weights.size]
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     size = int(offsets[-1])
 
@@ -189,6 +228,7 @@ def loop_matrix(
 
         out = np.zeros(size)
         line = part(z, 6).reshape(latency, 3) if latency else None
+        past = part(z, 7).reshape(weights.size, 3)
         previous = a_table  # the table's acceleration at the last sample
         if servo is not None:
             ad, bu, c, ac, bc, cc, dc = servo
@@ -201,6 +241,9 @@ def loop_matrix(
                 command = m_to_mm(profile_at(m * T + lead))
             if latency:  # the command of `latency` samples ago leaves the line
                 command, line = line[0], np.vstack([line[1:], command])
+            if weights.size:  # the compensation's FIR filter on the late command
+                past = np.vstack([command, past[:-1]])
+                command = weights @ past
             if servo is None:
                 a_new = command[2]
             else:
@@ -214,6 +257,7 @@ def loop_matrix(
             out[offsets[5] : offsets[6]] = np.concatenate([xp, xc])
         if latency:
             out[offsets[6] : offsets[7]] = line.ravel()
+        out[offsets[7] : offsets[8]] = past.ravel()
         out[offsets[0] : offsets[1]] = d_next
         out[offsets[1] : offsets[2]] = d
         out[offsets[2]] = a

@@ -2,8 +2,9 @@
 
 :func:`loop_matrix_of` hands a built test's blocks to :func:`stst.stability.loop_matrix`
 (the free STST's z_{i+1} = Φ z_i), after checking that the test is one the map describes:
-the CDM, no compensation block, a linear tank model (no amplitude-dependent damping) on the
-table, a structure given by M, C and K. Anything else is refused with the reason, as is a test
+the CDM, an FIR compensation block or none, a linear specimen unit on the table (the linear tank without
+amplitude-dependent damping, the NSD tank, a rigid mass, an oscillator on the table: the unit's
+declared :class:`~stst.forms.UnitForm`), a structure given by M, C and K. Anything else is refused with the reason, as is a test
 outside the map's own scope (its errors are passed on). ``stst sweep`` records the spectral
 radius of each run from it.
 
@@ -16,11 +17,11 @@ Examples
 >>> loop_matrix_of(test).shape
 (28, 28)
 >>> loop_matrix_of(build(config_from_dict({"test": {"dt_s": 1 / 2048, "duration_s": 0.5},
-...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+...     "structure": {"preset": "paper-frame"}, "specimen": {"model": "shallow-water-tld"},
 ...     "table": {"kind": "ideal"}, "motion": {"synthetic": True}})))
 Traceback (most recent call last):
 ...
-stst.errors.ParameterError: specimen.model: expected "linear-tld" (the one-step map models a linear tank), got 'rigid-mass'
+stst.errors.ParameterError: specimen.model: expected a linear model (the shallow-water tank is nonlinear: no one-step map), got 'shallow-water-tld'
 """
 
 from __future__ import annotations
@@ -39,23 +40,22 @@ def _refusal(test) -> ParameterError | None:
         return ParameterError("test.kind", '"stst" (an STT has no hybrid loop)', t["kind"])
     if t["integrator"] != "cdm":
         return ParameterError("test.integrator", '"cdm" (the one-step map is the CDM\'s)', t["integrator"])
-    if t["compensation"] is not None:
-        return ParameterError(
-            "test.compensation", "none (the one-step map has no compensation block)", t["compensation"]
-        )
-    if spec["model"] != "linear-tld":
-        return ParameterError(
-            "specimen.model", '"linear-tld" (the one-step map models a linear tank)', spec["model"]
-        )
-    if spec["amplitude_damping"] != 0:
+    if t["compensation"] == "ats":
+        expected = "an FIR block or none (ATS adapts: not time-invariant, no one-step map)"
+        return ParameterError("test.compensation", expected, t["compensation"])
+    if spec["model"] == "shallow-water-tld":
+        expected = "a linear model (the shallow-water tank is nonlinear: no one-step map)"
+        return ParameterError("specimen.model", expected, spec["model"])
+    if spec["model"] == "linear-tld" and spec["amplitude_damping"] != 0:
         expected = "0 (amplitude-dependent damping is not linear)"
         return ParameterError("specimen.amplitude_damping", expected, spec["amplitude_damping"])
+    if spec["model"] == "oscillator" and spec["attachment"] == "ground":
+        expected = '"table" (a grounded oscillator is a force in the table\'s displacement: not in the map)'
+        return ParameterError("specimen.attachment", expected, spec["attachment"])
     if config["structure"].get("kind") == "opensees":
         expected = "a structure given by M, C, K (OpenSees steps its own model)"
         return ParameterError("structure.kind", expected, Described("opensees"))
     if config["table"]["kind"] == "ideal":
-        if t["fs_hz"] != 2048.0:
-            return ParameterError("test.fs_hz", "2048 Hz for an ideal table (the map's)", t["fs_hz"])
         if config["table"]["derivatives"] != "commanded":
             expected = '"commanded" (the map\'s ideal table)'
             return ParameterError("table.derivatives", expected, config["table"]["derivatives"])
@@ -118,4 +118,6 @@ def loop_matrix_of(test) -> np.ndarray:
         latency_samples=config["test"]["latency_samples"],
         lead_s=config["test"]["lead_s"],
         rigid_mass=rigid,
+        fs=None if servo else config["test"]["fs_hz"],
+        compensation=test.hybrid.compensation,
     )
