@@ -94,13 +94,15 @@ def test_realtime_rehearsal_example_is_the_benchmarks_paper_case():
 
 
 def test_every_example_is_covered():
-    # the sweep files (`stst sweep`) are tested in tests/test_sweep*.py, the OpenSees one in tests/test_opensees_ns.py
+    # the sweep files (`stst sweep`) are tested in tests/test_sweep*.py, the OpenSees one in tests/test_opensees_ns.py,
+    # the pendulum damper (a specimen model of one's own) in tests/test_worked_example.py
     assert sorted(p.stem for p in EXAMPLES.glob("*.toml")) == [
         "ideal_table_synthetic",
         "opensees_steel01_frame",
         "paper_stst_pid",
         "paper_stst_tvc",
         "paper_stt_tvc",
+        "pendulum_tmd",
         "realtime_rehearsal",
         "sweep_design_lead",
         "sweep_paper_gains",
@@ -577,3 +579,56 @@ def test_a_sparse_shear_frame_runs_as_its_dense_twin():
     for name in ("d_floor_20", "a_floor_1", "interface_force"):
         x, y = sparse["slow"][name], dense["slow"][name]
         assert np.max(np.abs(x - y)) <= 1e-10 * np.max(np.abs(y)), name
+
+
+def _python_specimen_config(builder, options=None):
+    return {
+        "test": {"dt_s": 1 / 256, "duration_s": 0.5},
+        "structure": {"preset": "paper-frame"},
+        "specimen": {"model": "python", "builder": builder, "options": options or {}},
+        "table": {"kind": "ideal"},
+        "motion": {"synthetic": True},
+    }
+
+
+def test_a_python_specimen_model_is_built_from_its_builder_with_its_options(tmp_path):
+    (tmp_path / "mine.py").write_text(
+        "from stst.specimens import RigidMass\n"
+        "def heavy(mass_kg):\n    return RigidMass(mass_kg)\n"
+        "def not_a_specimen():\n    return 3.0\n"
+        "def broken(mass_kg):\n    raise RuntimeError('no such mass')\n"
+    )
+    test = build(config_from_dict(_python_specimen_config("mine.py:heavy", {"mass_kg": 12.5}), tmp_path))
+    assert type(test.specimen).__name__ == "RigidMass" and test.specimen.mass == 12.5
+    with pytest.raises(
+        ParameterError,
+        match=r"^specimen\.builder: expected a function returning a stst\.specimens\.Specimen, got float",
+    ):
+        build(config_from_dict(_python_specimen_config("mine.py:not_a_specimen"), tmp_path))
+    with pytest.raises(
+        ParameterError,
+        match=r"^specimen\.builder: expected a builder that makes its specimen, got RuntimeError: no such mass",
+    ):
+        build(config_from_dict(_python_specimen_config("mine.py:broken", {"mass_kg": 1.0}), tmp_path))
+    with pytest.raises(ParameterError, match=r"^specimen\.builder: expected a function 'absent' in mine\.py"):
+        build(config_from_dict(_python_specimen_config("mine.py:absent"), tmp_path))
+    with pytest.raises(
+        ParameterError, match=r"^specimen\.options: expected a table of the builder's keyword arguments"
+    ):
+        config_from_dict(_python_specimen_config("mine.py:heavy", {"not an identifier": 1}), tmp_path)
+
+
+def test_a_python_specimen_builder_outside_the_configs_folder_is_refused_unless_allowed(tmp_path):
+    # the builder is code that runs when the configuration loads: the structure builder's rule holds
+    folder, outside = tmp_path / "configs", tmp_path / "elsewhere"
+    folder.mkdir()
+    outside.mkdir()
+    (outside / "mine.py").write_text(
+        "from stst.specimens import RigidMass\ndef heavy():\n    return RigidMass(3.0)\n"
+    )
+    config = _python_specimen_config(str(outside / "mine.py") + ":heavy")
+    with pytest.raises(
+        ParameterError, match=r"^specimen\.builder: expected a Python file in the configuration's folder"
+    ):
+        config_from_dict(config, folder)
+    assert build(config_from_dict(config, folder, allow_builder_path=True)).specimen.mass == 3.0

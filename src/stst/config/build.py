@@ -105,12 +105,12 @@ class ConfiguredTest:
         return result
 
 
-def _builder(text: str) -> Callable:
-    """The function ``FUNCTION`` of the Python file ``FILE`` in ``structure.builder = "FILE:FUNCTION"``."""
+def _builder(text: str, name: str = "structure.builder") -> Callable:
+    """The function ``FUNCTION`` of the Python file ``FILE`` in ``name = "FILE:FUNCTION"``."""
     import importlib.util
     from pathlib import Path
 
-    file, _, name = text.rpartition(":")
+    file, _, function_name = text.rpartition(":")
     path = Path(file)
     spec = importlib.util.spec_from_file_location(f"stst_builder_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
@@ -118,16 +118,16 @@ def _builder(text: str) -> Callable:
         spec.loader.exec_module(module)
     except Exception as err:
         raise ParameterError(
-            "structure.builder",
+            name,
             f"a Python file that runs ({path.name})",
             Described(f"{type(err).__name__}: {err}"),
         ) from err
-    function = getattr(module, name, None)
+    function = getattr(module, function_name, None)
     if not callable(function):
         defined = sorted(k for k, v in vars(module).items() if callable(v) and not k.startswith("_"))
         raise ParameterError(
-            "structure.builder",
-            f"a function {name!r} in {path.name}",
+            name,
+            f"a function {function_name!r} in {path.name}",
             Described(f"none (it defines {', '.join(defined) or 'no function'})"),
         )
     return function
@@ -171,6 +171,8 @@ def _unit(c: dict):
     from stst.specimens import NSDTLD, LinearOscillator, LinearTLD, RigidMass, ShallowWaterTLD, Tank
 
     model = c["model"]
+    if model == "python":
+        return _python_unit(c)
     names = {
         "n_modes": "specimen.n_modes",
         "damping_ratios": "specimen.damping_ratio",
@@ -208,6 +210,28 @@ def _unit(c: dict):
                 tank, n_cells=c["n_cells"], surface_factor=c["surface_factor"], substeps=c["substeps"]
             )
         return NSDTLD(tank, amplitude=c["amplitude_m"], mass_model=c["mass_model"])
+
+
+def _python_unit(c: dict):
+    """``model = "python"``: the builder's specimen unit, made with ``options`` as keyword arguments."""
+    from stst.specimens import Specimen
+
+    function = _builder(c["builder"], "specimen.builder")
+    try:
+        unit = function(**c["options"])
+    except ParameterError:
+        raise
+    except Exception as err:
+        raise ParameterError(
+            "specimen.builder", "a builder that makes its specimen", Described(f"{type(err).__name__}: {err}")
+        ) from err
+    if not isinstance(unit, Specimen):
+        raise ParameterError(
+            "specimen.builder",
+            "a function returning a stst.specimens.Specimen",
+            Described(type(unit).__name__),
+        )
+    return unit
 
 
 def _specimen(c: dict, seed: int):

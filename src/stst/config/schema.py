@@ -26,7 +26,7 @@ STRUCTURE_KINDS = ("opensees",)
 OPENSEES_KEYS = ("kind", "builder", "interface_node", "dof", "nodes", "labels")
 """The keys of ``[structure]`` with ``kind = "opensees"`` (:class:`~stst.opensees_ns.OpenSeesSubstructure`)."""
 DAMPING_KINDS = ("rayleigh", "modal", "none")
-SPECIMEN_MODELS = ("linear-tld", "shallow-water-tld", "nsd-tld", "rigid-mass", "oscillator")
+SPECIMEN_MODELS = ("linear-tld", "shallow-water-tld", "nsd-tld", "rigid-mass", "oscillator", "python")
 """``specimen.model``."""
 TABLE_KINDS = ("paper", "ideal", "custom")
 """``table.kind``."""
@@ -59,6 +59,7 @@ MODEL_KEYS = {
     "nsd-tld": ("tank", "amplitude_m", "mass_model"),
     "rigid-mass": ("mass_kg",),
     "oscillator": ("mass_kg", "stiffness_n_m", "damping_n_s_m", "attachment"),
+    "python": ("builder", "options"),
 }
 SECTIONS = ("test", "structure", "specimen", "table", "controller", "motion")
 SYNTHETIC_DURATION_S = 30.0
@@ -319,6 +320,32 @@ def _test_section(data: Any) -> dict:
     return s.out
 
 
+def _builder_key(s: _Section, base: Path | None, allow_builder_path: bool) -> None:
+    """A section's ``builder = "FILE.py:FUNCTION"``: the file exists and, unless allowed, lies in the config's folder.
+
+    The builder is Python that runs when the configuration loads: code that must be trusted.
+    """
+    name = s.key("builder")
+    what = "'FILE.py:FUNCTION', a Python file (relative to the TOML file's folder) and its builder function"
+    text = s.string("builder", required=True, what=what)
+    file, _, function = text.rpartition(":")
+    if not file or not function.isidentifier():
+        raise ParameterError(name, what, text)
+    path, note = _resolve(file, base)
+    if not path.is_file():
+        raise ParameterError(name, f"{what} (no file {path}{note})", text)
+    folder = Path.cwd() if base is None else base
+    if not allow_builder_path and not path.resolve().is_relative_to(folder.resolve()):
+        raise ParameterError(
+            name,
+            f"a Python file in the configuration's folder {folder} or below it (the builder is code that "
+            "runs when the configuration loads; --allow-builder-path, or allow_builder_path=True, runs "
+            "one from elsewhere)",
+            Described(f"{text!r}, which is {path.resolve()}"),
+        )
+    s.out["builder"] = f"{path}:{function}"
+
+
 def _opensees_section(s: _Section, base: Path | None, allow_builder_path: bool = False) -> dict:
     """``[structure]`` with ``kind = "opensees"``: the builder's file and function, the interface, the recorded nodes.
 
@@ -327,24 +354,7 @@ def _opensees_section(s: _Section, base: Path | None, allow_builder_path: bool =
     """
     s.choice("kind", STRUCTURE_KINDS)
     s.allow(OPENSEES_KEYS, " with kind = 'opensees'")
-    what = "'FILE.py:FUNCTION', a Python file (relative to the TOML file's folder) and its builder function"
-    text = s.string("builder", required=True, what=what)
-    file, _, function = text.rpartition(":")
-    if not file or not function.isidentifier():
-        raise ParameterError("structure.builder", what, text)
-    path, note = _resolve(file, base)
-    if not path.is_file():
-        raise ParameterError("structure.builder", f"{what} (no file {path}{note})", text)
-    folder = Path.cwd() if base is None else base
-    if not allow_builder_path and not path.resolve().is_relative_to(folder.resolve()):
-        raise ParameterError(
-            "structure.builder",
-            f"a Python file in the configuration's folder {folder} or below it (the builder is code that "
-            "runs when the configuration loads; --allow-builder-path, or allow_builder_path=True, runs "
-            "one from elsewhere)",
-            Described(f"{text!r}, which is {path.resolve()}"),
-        )
-    s.out["builder"] = f"{path}:{function}"
+    _builder_key(s, base, allow_builder_path)
     if s.has("interface_node"):
         s.integer("interface_node")
     s.integer("dof", 1, low=1)
@@ -409,7 +419,9 @@ def _tank_section(data: Any) -> dict:
     return s.out
 
 
-def _specimen_section(data: Any, kind: str) -> dict:
+def _specimen_section(
+    data: Any, kind: str, base: Path | None = None, allow_builder_path: bool = False
+) -> dict:
     s = _Section(data, "specimen")
     model = s.choice("model", SPECIMEN_MODELS, required=True)
     common = ("model", "units_on_table")
@@ -444,6 +456,12 @@ def _specimen_section(data: Any, kind: str) -> dict:
     elif model == "nsd-tld":
         s.number("amplitude_m", required=True, what="[m]")
         s.choice("mass_model", ("water", "first-mode"), "water")
+    elif model == "python":
+        _builder_key(s, base, allow_builder_path)
+        options = s.data.get("options", {})
+        if not isinstance(options, dict) or not all(isinstance(k, str) and k.isidentifier() for k in options):
+            raise ParameterError("specimen.options", "a table of the builder's keyword arguments", options)
+        s.out["options"] = dict(options)
     else:
         s.number("mass_kg", required=True, what="[kg]")
         if model == "oscillator":
@@ -658,7 +676,7 @@ def validate_config(data: Any, base: Path | None, allow_builder_path: bool = Fal
             "frame's matrices)",
             out["structure"]["kind"],
         )
-    out["specimen"] = _specimen_section(section("specimen"), kind)
+    out["specimen"] = _specimen_section(section("specimen"), kind, base, allow_builder_path)
     out["table"] = _table_section(section("table"), kind)
     controller = _controller_section(top.data.get("controller"), out["table"]["kind"])
     if controller is not None:
