@@ -186,9 +186,10 @@ def test_help_lists_run():
 
 
 def test_an_aborted_test_says_so_keeps_its_files_and_exits_1(tmp_path):
-    # a 0.5 mm stroke is left at once under the synthetic motion: the step that would command the
-    # table beyond it is refused before any of its samples is given, and the interlock ramps to rest
-    cfg = write(tmp_path, SHORT + "pga_m_s2 = 1.0\n[table.limits]\nstroke_m = 0.0005\n")
+    # a 7 mm stroke holds the ground's motion (peak 5.8 mm: the test starts) but not the interface's
+    # (9.2 mm): the step that would command the table beyond it is refused before any of its samples
+    # is given, and the interlock ramps to rest
+    cfg = write(tmp_path, SHORT + "pga_m_s2 = 1.0\n[table.limits]\nstroke_m = 0.007\n")
     result = runner.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "--json", "--no-progress"])
     assert result.exit_code == 1
     summary = json.loads(result.stdout)["summary"]

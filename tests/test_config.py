@@ -476,11 +476,13 @@ def test_bad_table_limits_are_refused(limits, message):
 
 
 def test_an_aborted_run_says_so_in_its_summary_and_quotes_no_tracking():
-    data = with_changes(("table.limits", {"stroke_m": 0.002}), ("motion.pga_m_s2", 1.0))
+    # an 8 mm stroke: the ground's peak (5.8 mm) is inside it, so the test starts; the interface's
+    # absolute motion (11 mm) is not, and the step whose commands would leave it is refused before
+    # any is given
+    data = with_changes(("table.limits", {"stroke_m": 0.008}), ("motion.pga_m_s2", 1.0))
     summary = run_config(config_from_dict(data)).summary
-    # the step whose commands would leave the 2 mm stroke is refused before any is given
     assert summary["status"] == "aborted" and summary["abort"]["limit"] == "target_out_of_range"
-    assert summary["abort"]["quantity"] == "displacement" and abs(summary["abort"]["value"]) > 0.002
+    assert summary["abort"]["quantity"] == "displacement" and abs(summary["abort"]["value"]) > 0.008
     assert summary["tracking_d_correlation_pct"] is None and summary["peak_table_displacement_m"] > 0.0
 
 
@@ -632,3 +634,81 @@ def test_a_python_specimen_builder_outside_the_configs_folder_is_refused_unless_
     ):
         config_from_dict(config, folder)
     assert build(config_from_dict(config, folder, allow_builder_path=True)).specimen.mass == 3.0
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value", "message"),
+    [
+        (
+            "limits",
+            "stroke_m",
+            250.0,
+            r"at most 2 m .*was it typed in millimetres\? 250 millimetres = 0\.25 m\), got 250 m",
+        ),
+        (
+            "limits",
+            "velocity_m_s",
+            600.0,
+            r"at most 5 m/s .*was it typed in mm/s\? 600 mm/s = 0\.6 m/s\), got 600 m/s",
+        ),
+        ("limits", "acceleration_m_s2", 15000.0, r"at most 500 m/s² .*mm/s²"),
+        ("limits", "valve_v", 10000.0, r"at most 100 V .*millivolts\? 10000 millivolts = 10 V"),
+        ("table", "stroke_limit_m", 250.0, r"at most 2 m .*millimetres"),
+    ],
+)
+def test_a_value_no_shaking_table_has_is_refused_with_the_unit_it_looks_typed_in(
+    section, key, value, message
+):
+    table = (
+        {"kind": "paper", "limits": {key: value}} if section == "limits" else {"kind": "paper", key: value}
+    )
+    name = f"table.limits.{key}" if section == "limits" else f"table.{key}"
+    data = {
+        "test": {"dt_s": 1 / 256, "duration_s": 1.0},
+        "structure": {"preset": "paper-frame"},
+        "specimen": {"model": "rigid-mass", "mass_kg": 5.0},
+        "table": table,
+        "controller": {"kind": "tvc"},
+        "motion": {"synthetic": True},
+    }
+    with pytest.raises(ParameterError, match=rf"^{re.escape(name)}: expected {message}"):
+        config_from_dict(data)
+
+
+@pytest.mark.parametrize("kind", ["stst", "stt"])
+def test_a_ground_motion_beyond_the_envelope_is_refused_before_the_run(kind):
+    # the synthetic motion scaled to 35 m/s², against the paper envelope's 15 m/s²: refused at build,
+    # naming the limit and the unit, before any sample is commanded
+    data = {
+        "test": {"kind": kind, "duration_s": 5.0} | ({"dt_s": 1 / 256} if kind == "stst" else {}),
+        "structure": {"preset": "paper-frame"},
+        "specimen": {"model": "linear-tld", "units_on_table": 24 if kind == "stt" else 4},
+        "table": {"kind": "paper"},
+        "controller": {"kind": "tvc"},
+        "motion": {"synthetic": True, "pga_m_s2": 35.0},
+    }
+    with pytest.raises(
+        ParameterError,
+        match=r"^motion: expected .*its peak acceleration 3\d\.\d m/s² is beyond table\.limits\.acceleration_m_s2 = 15 m/s²",
+    ):
+        build(config_from_dict(data))
+
+
+def test_the_cli_refuses_a_stroke_in_millimetres_in_one_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from stst.cli import app
+
+    config = tmp_path / "mm.toml"
+    config.write_text(
+        '[test]\ndt_s = 0.00390625\nduration_s = 1.0\n[structure]\npreset = "paper-frame"\n'
+        '[specimen]\nmodel = "rigid-mass"\nmass_kg = 5.0\n[table]\nkind = "paper"\n'
+        '[table.limits]\nstroke_m = 250\n[controller]\nkind = "tvc"\n[motion]\nsynthetic = true\n'
+    )
+    out = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")])
+    lines = [line for line in out.output.splitlines() if line.strip()]
+    assert out.exit_code == 2 and len(lines) == 1
+    assert (
+        lines[0].startswith("error: table.limits.stroke_m: expected at most 2 m")
+        and "millimetres" in lines[0]
+    )

@@ -645,10 +645,31 @@ def test_key_from_a_file_with_whitespace(tmp_path):
         assert keys.load_key(path, env={"STST_KEY": OTHER_KEY.hex()}) == KEY  # the file wins
 
 
-def test_a_key_file_open_to_others_warns(tmp_path):
+def test_a_key_file_open_to_others_is_refused_unless_allowed_then_warns(tmp_path):
     path = key_file(tmp_path, KEY.hex(), mode=0o644)
+    with pytest.raises(
+        ParameterError, match=r"^key_file: expected a key file only its owner may access \(chmod 600"
+    ):
+        keys.load_key(str(path))
     with pytest.warns(UserWarning, match="chmod 600"):
-        assert keys.load_key(str(path)) == KEY
+        assert keys.load_key(str(path), allow_readable=True) == KEY
+
+
+def test_a_key_file_that_is_no_regular_file_or_too_long_is_refused_before_it_is_read(tmp_path):
+    # a FIFO would block the read, a link to /dev/zero never end it: both refused from their stat
+    fifo = tmp_path / "fifo.key"
+    os.mkfifo(fifo)
+    with pytest.raises(
+        ParameterError, match=r"key_file: expected a regular file, got .*fifo\.key"
+    ):
+        keys.load_key(fifo)
+    zero = tmp_path / "zero.key"
+    zero.symlink_to("/dev/zero")
+    with pytest.raises(ParameterError, match="expected a regular file"):
+        keys.load_key(zero)
+    long = key_file(tmp_path, "0" * 5000)
+    with pytest.raises(ParameterError, match=r"^key_file: expected a key file of at most 4096 bytes \(64 hex digits\)"):
+        keys.load_key(long)
 
 
 SECRET = "a1b2c3d4e5f60718293a4b5c6d7e8f90a1b2c3d4e5f60718293a4b5c6d7e8f9"  # 63 digits: odd

@@ -184,8 +184,9 @@ def test_max_command_step_counts_the_first_command(tmp_path):
 
 def test_the_offline_loop_refuses_the_same_step():
     # Reference: the same check in HybridTest's Python loop: a structure whose targets are driven by
-    # hand is not available offline, so a 5 mm stroke refuses a led command there, as the server does
-    limits = {"stroke_m": 0.005, "velocity_m_s": 0.6, "acceleration_m_s2": 15.0, "valve_v": 10.0}
+    # hand is not available offline, so a 15 mm stroke (the ground's peak is 11.8 mm, the interface's
+    # 26.8 mm) refuses a command there, as the server does
+    limits = {"stroke_m": 0.015, "velocity_m_s": 0.6, "acceleration_m_s2": 15.0, "valve_v": 10.0}
     config = {**CONFIG, "table": {"kind": "paper", "limits": limits}, "test": {"dt_s": DT, "duration_s": 2.0}}
     config["motion"] = {"synthetic": True, "pga_m_s2": 3.0}
     test = build(config_from_dict(config))

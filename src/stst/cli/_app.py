@@ -49,6 +49,15 @@ AllowBuilderPath = Annotated[
 ]
 """The ``--allow-builder-path`` option of every command that loads a test configuration."""
 
+AllowReadableKey = Annotated[
+    bool,
+    typer.Option(
+        "--allow-readable-key",
+        help="Use a --key-file that group or others may read (with a warning); without it such a key is refused.",
+    ),
+]
+"""The ``--allow-readable-key`` option of the commands that load the shared key."""
+
 PLAIN_WIDTH = 160
 """Width of console output that does not go to a terminal (so tables do not wrap mid-word)."""
 

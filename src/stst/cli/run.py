@@ -12,6 +12,7 @@ from rich.table import Table
 
 from stst.cli._app import (
     AllowBuilderPath,
+    AllowReadableKey,
     app,
     check_output_folder,
     collect_warnings,
@@ -149,6 +150,7 @@ def run_command(
         ),
     ] = False,
     allow_builder_path: AllowBuilderPath = False,
+    allow_readable_key: AllowReadableKey = False,
 ) -> None:
     """Run the test CONFIG describes and write DIR/<config stem>.h5 (and CSV / MAT if asked).
 
@@ -177,6 +179,7 @@ def run_command(
         "--abort-after": abort_after,
         "--grace-s": grace_s,
         "--log": log,
+        "--allow-readable-key": Described("--allow-readable-key") if allow_readable_key else None,
     }
     if realtime:
         if allow_abort and not monitor:
@@ -204,6 +207,7 @@ def run_command(
             monitor_port=port,
             allow_abort=allow_abort,
             allow_builder_path=allow_builder_path,
+            allow_readable_key=allow_readable_key,
         )
         return
     if allow_abort:

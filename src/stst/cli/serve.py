@@ -20,6 +20,7 @@ from rich.table import Table
 
 from stst.cli._app import (
     AllowBuilderPath,
+    AllowReadableKey,
     app,
     check_output_file,
     collect_warnings,
@@ -114,6 +115,7 @@ def serve_command(
         ),
     ] = False,
     allow_builder_path: AllowBuilderPath = False,
+    allow_readable_key: AllowReadableKey = False,
 ) -> None:
     """Run CONFIG's virtual shaking table controller for one real-time session with `stst run --realtime`.
 
@@ -144,7 +146,7 @@ def serve_command(
     hold_s = (
         MONITOR_HOLD_S if monitor_hold_s is None else check_nonnegative("--monitor-hold-s", monitor_hold_s)
     )
-    key = load_key(key_file)
+    key = load_key(key_file, allow_readable=allow_readable_key)
     _check_new_file("log", log)
     with collect_warnings() as caught:
         test = build(load_config(config, allow_builder_path=allow_builder_path))
@@ -263,6 +265,7 @@ def run_realtime(
     monitor_port: int | None = None,
     allow_abort: bool = False,
     allow_builder_path: bool = False,
+    allow_readable_key: bool = False,
 ) -> None:
     """The body of ``stst run --realtime`` (the options are ``stst run``'s); ``monitor_port``: with ``--monitor``.
 
@@ -280,7 +283,7 @@ def run_realtime(
     if controller is None:
         raise ParameterError("--controller", "the server's udp://HOST:PORT with --realtime", None)
     parse_address("controller", controller)  # before a monitor page starts (seconds)
-    key = load_key(key_file)
+    key = load_key(key_file, allow_readable=allow_readable_key)
     _check_new_file("log", log)
     with collect_warnings() as caught:
         test = build(load_config(config, allow_builder_path=allow_builder_path))

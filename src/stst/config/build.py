@@ -355,6 +355,35 @@ def _payload(c: dict, mass: float, name: str, what: str) -> None:
         )
 
 
+def _inside_envelope(c: dict, ground, duration: float | None, kind: str) -> None:
+    """Refuse a ground motion whose peak the table's envelope cannot carry, before any run.
+
+    The table carries the ground motion (an STT) or the interface's absolute motion, ground
+    included (an STST), so a ground acceleration, velocity or displacement beyond the envelope
+    would only trip the interlock during the run.
+    """
+    limits = c["table"].get("limits")
+    if not limits:
+        return
+    end = ground.acceleration.size if duration is None else int(np.floor(duration / ground.dt + 1e-9)) + 1
+    carried = "the ground motion" if kind == "stt" else "the interface's absolute motion, ground included"
+    for name, signal, unit in (
+        ("acceleration_m_s2", ground.acceleration, "m/s²"),
+        ("velocity_m_s", ground.velocity, "m/s"),
+        ("stroke_m", ground.displacement, "m"),
+    ):
+        limit = limits.get(name)
+        peak = float(np.max(np.abs(signal[:end])))
+        if limit is not None and peak > limit:
+            quantity = {"stroke_m": "displacement", "velocity_m_s": "velocity"}.get(name, "acceleration")
+            expected = (
+                f"a ground motion the table can carry ({carried}): its peak {quantity} {peak:.3g} {unit} "
+                f"is beyond table.limits.{name} = {limit:g} {unit}; scale it down (motion.pga_m_s2) or "
+                "change the limit"
+            )
+            raise ParameterError("motion", expected, Described(f"a peak {quantity} of {peak:.3g} {unit}"))
+
+
 def build(config: TestConfig) -> ConfiguredTest:
     """Build every object of a validated configuration (checks that need them run here).
 
@@ -394,6 +423,7 @@ def build(config: TestConfig) -> ConfiguredTest:
     duration = test.get("duration_s")
     if duration is not None and duration > motion.duration + 1e-9:
         raise ParameterError("test.duration_s", f"at most the record's {motion.duration:g} s", duration)
+    _inside_envelope(c, ground, duration, test["kind"])
     table = _table(c["table"], fs)
     # an ideal table needs no controller: its [controller] is validated, recorded and unused
     controller = None if c["table"]["kind"] == "ideal" else _controller(c["controller"], table, fs)

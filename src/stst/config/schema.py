@@ -494,6 +494,33 @@ LIMIT_KEYS = (
 """``[table.limits]``: the envelope (:class:`~stst.envelope.TableLimits`), plus ``enabled``."""
 
 
+PLAUSIBLE = {
+    # what a shaking table's envelope can be, and the slip of units that gives a larger number
+    "stroke_m": (2.0, "m", "a shaking table's stroke is of the order of ±0.05 to ±1 m", "millimetres", 1e-3),
+    "stroke_limit_m": (2.0, "m", "a shaking table's stroke is of the order of ±0.05 to ±1 m", "millimetres", 1e-3),
+    "velocity_m_s": (5.0, "m/s", "a shaking table moves at most a few m/s", "mm/s", 1e-3),
+    "velocity_limit_m_s": (5.0, "m/s", "a shaking table moves at most a few m/s", "mm/s", 1e-3),
+    "acceleration_m_s2": (500.0, "m/s²", "a shaking table accelerates at most some 50 g", "mm/s²", 1e-3),
+    "valve_v": (100.0, "V", "a servo-valve drive is of the order of ±10 V", "millivolts", 1e-3),
+    "payload_kg": (1e7, "kg", "the largest tables carry some 1,000 t", "grams", 1e-3),
+}
+"""Largest plausible value of an envelope key, its unit, why, and the smaller unit it was likely typed in."""
+
+
+def _plausible(s: _Section, name: str) -> None:
+    """Refuse a value of ``name`` beyond :data:`PLAUSIBLE`, saying which unit it looks typed in."""
+    value = s.out.get(name)
+    if value is None or name not in PLAUSIBLE:
+        return
+    high, unit, why, typed, factor = PLAUSIBLE[name]
+    if value > high:
+        expected = (
+            f"at most {high:g} {unit} ({why}; was it typed in {typed}? "
+            f"{value:g} {typed} = {value * factor:g} {unit})"
+        )
+        raise ParameterError(s.key(name), expected, Described(f"{value:g} {unit}"))
+
+
 def _limits_section(data: Any, table_kind: str) -> dict | None:
     s = _Section(data, "table.limits")
     s.allow(("enabled",) + LIMIT_KEYS)
@@ -510,6 +537,7 @@ def _limits_section(data: Any, table_kind: str) -> dict | None:
     units = ("[m]", "[m/s]", "[m/s2]", "[V]", "[kg]", "[m/s2]", "[s]")
     for name, what in zip(LIMIT_KEYS, units, strict=True):
         s.number(name, defaults.get(name), strict=name != "settle_s", what=what)
+        _plausible(s, name)
     s.out.pop("enabled")
     return s.out
 
@@ -536,7 +564,9 @@ def _table_section(data: Any, kind: str) -> dict:
         s.number("command_limit_v", what="[V]")
         s.number("command_resolution_v", 0.0, strict=False, what="[V]")
         s.number("velocity_limit_m_s", what="[m/s]")
+        _plausible(s, "velocity_limit_m_s")
         s.number("stroke_limit_m", what="[m]")
+        _plausible(s, "stroke_limit_m")
         s.number("table_mass_kg", what="[kg]")
     if table_kind == "paper" or s.has("limits"):
         s.out["limits"] = _limits_section(s.data.get("limits"), table_kind)

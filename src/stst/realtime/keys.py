@@ -89,27 +89,41 @@ def _from_hex(name: str, text: str) -> bytes:
     return bytes.fromhex(digits)
 
 
-def _warn_if_shared(path: Path) -> None:
-    mode = path.stat().st_mode
-    if os.name == "posix" and mode & (stat.S_IRWXG | stat.S_IRWXO):
-        warnings.warn(
-            f"key file {path} is accessible by group or others (mode {stat.filemode(mode)}); "
-            f"restrict it with: chmod 600 {path}",
-            UserWarning,
-            stacklevel=3,
+MAX_KEY_FILE_BYTES = 4096
+"""A longer key file is refused before it is read (a key is 64 hex digits)."""
+
+
+def _check_private(path: Path, mode: int, allow_readable: bool) -> None:
+    if os.name != "posix" or not mode & (stat.S_IRWXG | stat.S_IRWXO):
+        return
+    if not allow_readable:
+        expected = (
+            f"a key file only its owner may access (chmod 600 {path}; "
+            "--allow-readable-key, or allow_readable=True, uses it anyway)"
         )
+        raise ParameterError("key_file", expected, Described(f"{path} (mode {stat.filemode(mode)})"))
+    warnings.warn(
+        f"key file {path} is accessible by group or others (mode {stat.filemode(mode)}); "
+        f"restrict it with: chmod 600 {path}",
+        UserWarning,
+        stacklevel=3,
+    )
 
 
-def load_key(key_file: str | Path | None = None, env: Mapping[str, str] = os.environ) -> bytes:
+def load_key(
+    key_file: str | Path | None = None, env: Mapping[str, str] = os.environ, *, allow_readable: bool = False
+) -> bytes:
     """The shared key from ``key_file`` if given, else from the ``STST_KEY`` environment variable.
 
     Parameters
     ----------
     key_file : str or Path, optional
-        A file holding the key as hex text (see the module docstring). Warns
-        (:class:`UserWarning`) when group or others may access it.
+        A file holding the key as hex text (see the module docstring): a regular
+        file of at most :data:`MAX_KEY_FILE_BYTES`, which only its owner may access.
     env : mapping
         The environment (default :data:`os.environ`), read when ``key_file`` is None.
+    allow_readable : bool
+        Use a key file that group or others may access, with a warning (:class:`UserWarning`).
 
     Returns
     -------
@@ -139,12 +153,19 @@ def load_key(key_file: str | Path | None = None, env: Mapping[str, str] = os.env
         return _from_hex(KEY_ENV, env[KEY_ENV])
     path = Path(key_file)
     try:
-        data = path.read_bytes()
+        status = path.stat()  # never blocks: a FIFO or a device is refused before it is opened
+        if not stat.S_ISREG(status.st_mode):
+            raise ParameterError("key_file", "a regular file", Described(f"{path} (not a regular file)"))
+        if status.st_size > MAX_KEY_FILE_BYTES:
+            expected = f"a key file of at most {MAX_KEY_FILE_BYTES} bytes (64 hex digits)"
+            raise ParameterError("key_file", expected, Described(f"{path} ({status.st_size} bytes)"))
+        with path.open("rb") as handle:
+            data = handle.read(MAX_KEY_FILE_BYTES + 1)
     except OSError as error:
         raise ParameterError(
             "key_file", "a readable key file", Described(f"{path} ({error.strerror})")
         ) from None
-    _warn_if_shared(path)
+    _check_private(path, status.st_mode, allow_readable)
     try:
         text = data.decode("ascii")
     except UnicodeDecodeError:
