@@ -497,7 +497,13 @@ LIMIT_KEYS = (
 PLAUSIBLE = {
     # what a shaking table's envelope can be, and the slip of units that gives a larger number
     "stroke_m": (2.0, "m", "a shaking table's stroke is of the order of ±0.05 to ±1 m", "millimetres", 1e-3),
-    "stroke_limit_m": (2.0, "m", "a shaking table's stroke is of the order of ±0.05 to ±1 m", "millimetres", 1e-3),
+    "stroke_limit_m": (
+        2.0,
+        "m",
+        "a shaking table's stroke is of the order of ±0.05 to ±1 m",
+        "millimetres",
+        1e-3,
+    ),
     "velocity_m_s": (5.0, "m/s", "a shaking table moves at most a few m/s", "mm/s", 1e-3),
     "velocity_limit_m_s": (5.0, "m/s", "a shaking table moves at most a few m/s", "mm/s", 1e-3),
     "acceleration_m_s2": (500.0, "m/s²", "a shaking table accelerates at most some 50 g", "mm/s²", 1e-3),
