@@ -436,8 +436,9 @@ def test_page_in_headless_chromium(tmp_path, chromium):
     )
     assert shown["delay_ms"] == f"delay [ms]: {1e3 * lag:.2f}"
 
-    # an envelope violation: a 5 mm stroke limit trips the interlock; the page says so, with the trip
-    config = configured(tmp_path, 10.0, "[table.limits]\nstroke_m = 0.005\n", "trip.toml")
+    # an envelope violation: a 10 mm stroke limit (the ground's peak, 7.2 mm, is inside it; the
+    # interface's, 12.7 mm, is not) trips the interlock; the page says so, with the trip
+    config = configured(tmp_path, 10.0, "[table.limits]\nstroke_m = 0.01\n", "trip.toml")
     result, tap, server = _watch(driver, build(load_config(config)))
     try:
         trip = result.summary["abort"]  # the measured stroke, or a command beyond it, refused

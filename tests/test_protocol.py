@@ -659,7 +659,7 @@ def test_a_key_file_that_is_no_regular_file_or_too_long_is_refused_before_it_is_
     # a FIFO would block the read, a link to /dev/zero never end it: both refused from their stat
     fifo = tmp_path / "fifo.key"
     os.mkfifo(fifo)
-    with pytest.raises(ParameterError, match=r"key_file: expected a regular file, got .*fifo\.key"):
+    with pytest.raises(ParameterError, match=r"^key_file: expected a regular file, got "):
         keys.load_key(fifo)
     zero = tmp_path / "zero.key"
     zero.symlink_to("/dev/zero")

@@ -113,8 +113,8 @@ def write_report(spec: SweepSpec, out: str | Path, *, results=None) -> dict:
     >>> out = tempfile.mkdtemp()
     >>> _ = run_sweep(spec, out, workers=1)
     >>> written = write_report(spec, out)
-    >>> [p.name for p in written["files"]]  # a rigid mass has no spectral radius: no stability map
-    ['accuracy_map.png', 'report.html']
+    >>> [p.name for p in written["files"]]  # a rigid mass on an ideal table: its one-step map, ρ < 1
+    ['stability_map.png', 'accuracy_map.png', 'report.html']
     """
     from stst import plots
     from stst.report import Report
@@ -200,8 +200,9 @@ def write_report(spec: SweepSpec, out: str | Path, *, results=None) -> dict:
             )
         else:
             report.paragraph(
-                "No stability map: no run has a spectral radius (it needs a linear TLD with "
-                "amplitude_damping = 0 in stst.stability.loop_matrix's scope).",
+                "No stability map: no run has a spectral radius (it needs a test the linear one-step map "
+                "describes: the CDM, an FIR compensation or none, a linear specimen unit; "
+                "stst.config.linearised.loop_matrix_of says why not).",
                 note=True,
             )
         report.heading(f"Accuracy map: {options.metric}")

@@ -130,7 +130,7 @@ def run_batch(
         ``run``, the parameters, ``status`` (``'ok'``, ``'aborted'``,
         ``'diverged'``, ``'refused'``, ``'failed'``, or ``'built'`` when not simulated),
         ``error``, ``abort_reason``, the :data:`METRICS`, ``spectral_radius``
-        (None unless the test is linear), ``warnings`` and ``seconds``.
+        (None unless the test has a one-step map), ``warnings`` and ``seconds``.
 
     Examples
     --------
@@ -138,8 +138,8 @@ def run_batch(
     ...         "specimen": {"model": "rigid-mass", "mass_kg": 5.0}, "table": {"kind": "ideal"},
     ...         "motion": {"synthetic": True}}
     >>> (row,) = run_batch(base, ".", [(4, {"motion.pga_m_s2": 0.5})])
-    >>> row["run"], row["status"], round(row["motion_pga_m_s2"], 6), row["spectral_radius"]
-    (4, 'ok', 0.5, None)
+    >>> row["run"], row["status"], round(row["motion_pga_m_s2"], 6), round(row["spectral_radius"], 6)
+    (4, 'ok', 0.5, 0.999766)
     >>> run_batch(base, ".", [(0, {})], simulate=False)[0]["status"]
     'built'
     """
