@@ -242,19 +242,21 @@ BAD = {
     "unknown top-level key": (
         [("tset", {})],
         ParameterError,
-        f"tset: expected a key of the top level (a section) (one of {SECTIONS_LIST}), got an unknown key",
+        f"tset: expected a key of the top level (a section) (one of {SECTIONS_LIST}), got an unknown key "
+        "(did you mean 'test'?)",
     ),
     "unknown nested key": (
         [("specimen.mas_kg", 2.0)],
         ParameterError,
         "specimen.mas_kg: expected a key of [specimen] for model 'rigid-mass' "
-        "(one of 'model', 'units_on_table', 'mass_kg', 'force_scale', 'measurement_table'), got an unknown key",
+        "(one of 'model', 'units_on_table', 'mass_kg', 'force_scale', 'measurement_table'), got an unknown key "
+        "(did you mean 'mass_kg'?)",
     ),
     "unknown gain": (
         [("controller.gains", {"kdf": 0.2, "kvff": 0.0})],
         ParameterError,
         "controller.gains.kvff: expected a key of [controller.gains] for kind 'tvc' "
-        "(one of 'kdf', 'kvf', 'kaf', 'kdr', 'kvr', 'kar'), got an unknown key",
+        "(one of 'kdf', 'kvf', 'kaf', 'kdr', 'kvr', 'kar'), got an unknown key (did you mean 'kvf'?)",
     ),
     "wrong unit string": (
         [("motion", {"file": "RECORD", "units": "ft", "record_dt_s": 0.01})],
@@ -361,7 +363,7 @@ BAD = {
     "text record without units": (
         [("motion", {"file": "RECORD", "record_dt_s": 0.01})],
         ParameterError,
-        "motion.units: expected 'g' or 'm/s2' for a text record, got None",
+        "motion.units: expected 'g' or 'm/s2' for a text record, got nothing",
     ),
     "fs too slow for the plant": (
         [("test.fs_hz", 128.0), ("test.dt_s", 1 / 128)],

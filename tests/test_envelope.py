@@ -224,3 +224,11 @@ def test_outcome_judges_against_the_reference_not_the_command():
     )
     judged = outcome(tripped, 0.0, 1.0, "STT")
     assert judged["status"] == "aborted" and judged["abort"]["run"] == "STT"
+
+
+def test_a_trip_a_hair_beyond_its_limit_reads_apart_from_it():
+    # 10.0004 V against 10 V at 4 significant digits would read "|10| V > 10 V": more digits are shown
+    from stst.envelope import Trip
+
+    assert Trip("valve", 10.0004, 10.0, "V", 0.5).describe().endswith("(|10.0004| V > 10 V)")
+    assert Trip("valve", -12.5, 10.0, "V", 0.5).describe().endswith("(|-12.5| V > 10 V)")

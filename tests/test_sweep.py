@@ -89,7 +89,7 @@ def test_grid_and_list_form_a_factorial_design():
 @pytest.mark.parametrize(
     ("parameters", "sweep", "message"),
     [
-        ({"a": U}, {}, "sweep.runs: expected a number of runs (required with a distribution), got None"),
+        ({"a": U}, {}, "sweep.runs: expected a number of runs (required with a distribution), got nothing"),
         ({"a": {"uniform": {"low": 1.0, "high": 0.5}}}, {"runs": 2}, "parameters.a.uniform.high: expected a number > low = 1, got 0.5"),
         ({"a": {"normal": {"mean": 0.0, "std": -1.0}}}, {"runs": 2}, "parameters.a.normal.std: expected a finite number > 0, got -1.0"),
         ({"a": {"gird": [1, 2]}}, {}, "parameters.a.gird: expected one of 'grid', 'list', 'uniform', 'normal', 'lognormal', got an unknown key"),

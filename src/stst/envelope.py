@@ -96,6 +96,14 @@ COMMAND_CHECKS = ("target_out_of_range", "target_discontinuous")
 _COMMANDED = ("displacement", "velocity", "acceleration")
 
 
+def _distinct(value: float, limit: float) -> tuple[str, str]:
+    """``value`` and ``limit`` to 4 significant digits, or more until |value| and limit read apart (10.0004 V > 10 V)."""
+    for digits in range(4, 17):
+        if f"{abs(value):.{digits}g}" != f"{limit:.{digits}g}" or abs(value) == limit:
+            break
+    return f"{value:.{digits}g}", f"{limit:.{digits}g}"
+
+
 @dataclass(frozen=True)
 class Trip:
     """The interlock's record of the first sample that left the envelope.
@@ -161,7 +169,8 @@ class Trip:
         'aborted at t = 12.000 s: stroke limit'
         """
         when = "" if self.time_s is None else f" at t = {self.time_s:.3f} s"
-        bound = f"|{self.value:.4g}| {self.unit} > {self.limit_value:.4g} {self.unit}"
+        value, limit = _distinct(self.value, self.limit_value)
+        bound = f"|{value}| {self.unit} > {limit} {self.unit}"
         if self.limit == "target_out_of_range":
             text = f"aborted{when}: target out of range"
             if values:

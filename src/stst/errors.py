@@ -84,6 +84,8 @@ class Described(str):
 
 
 def _short(value: Any, limit: int = 80) -> str:
+    if value is None:  # nothing was given (a missing key or option), not Python's None
+        return "nothing"
     if isinstance(value, Described):
         text = str(value)
     elif isinstance(value, np.ndarray):

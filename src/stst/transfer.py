@@ -143,7 +143,7 @@ def transfer_system(table, controller=None):
     >>> transfer_system(paper_table())
     Traceback (most recent call last):
     ...
-    stst.errors.ParameterError: controller: expected a controller for a servo-hydraulic table, got None
+    stst.errors.ParameterError: controller: expected a controller for a servo-hydraulic table, got nothing
     """
     from stst.ideal_table import IdealTable
 

@@ -7,6 +7,7 @@ this validation, then build the objects (:mod:`stst.config.build`).
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 import os
 import re
@@ -98,10 +99,12 @@ class _Section:
         for name in self.data:
             if name not in allowed:
                 where = f"[{self.path}]" if self.path else "the top level"
+                close = difflib.get_close_matches(name, allowed, n=1)
+                given = f"an unknown key (did you mean {close[0]!r}?)" if close else "an unknown key"
                 raise ParameterError(
                     self.key(name),
                     f"a key of {where}{context} (one of {_fmt(allowed)})",
-                    Described("an unknown key"),
+                    Described(given),
                 )
 
     def refuse(self, name: str, reason: str) -> None:

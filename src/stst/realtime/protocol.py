@@ -302,7 +302,7 @@ def encode(
     >>> encode(Kind.BYE, {"steps": 10}, seq=1, key=bytes(16))
     Traceback (most recent call last):
     ...
-    stst.errors.ParameterError: session: expected the session's nonces (a Session) to tag BYE with: only HELLO and WELCOME are tagged without them, got None
+    stst.errors.ParameterError: session: expected the session's nonces (a Session) to tag BYE with: only HELLO and WELCOME are tagged without them, got nothing
     >>> encode(Kind.TARGET, {"step": 0, "d_m": float("nan"), "v_m_s": 0.0, "a_m_s2": 0.0,
     ...     "d_next_m": 0.0, "a_prev_m_s2": 0.0, "flags": 0}, seq=1, key=bytes(16))
     Traceback (most recent call last):

@@ -568,7 +568,7 @@ def _check_paths(spec: SweepSpec) -> None:
         try:
             config_from_dict(apply_parameters(spec.base, {path: value}), base=spec.base_dir)
         except ParameterError as err:
-            if str(err.given) == "an unknown key" and isinstance(err.given, Described):
+            if str(err.given).startswith("an unknown key") and isinstance(err.given, Described):
                 raise ParameterError(
                     f"parameters.{path}", f"a key the base test accepts ({err.expected})", Described(err.name)
                 ) from err
@@ -673,7 +673,7 @@ def sweep_from_dict(
     >>> sweep_from_dict({"sweep": {"runs": 2}, "base": {}, "parameters": {"x": {"uniform": {"low": 1}}}})
     Traceback (most recent call last):
     ...
-    stst.errors.ParameterError: parameters.x.uniform.high: expected a number (low and high are required), got None
+    stst.errors.ParameterError: parameters.x.uniform.high: expected a number (low and high are required), got nothing
     """
     base_dir = Path.cwd() if base_dir is None else Path(base_dir)
     data = _table("the sweep file", data, ("sweep", "base", "parameters", "report", "question"))
