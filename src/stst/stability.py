@@ -37,7 +37,7 @@ import numpy as np
 
 from stst.control import spectral_radius
 from stst.errors import Described, ParameterError, check_choice, check_nonnegative, check_positive
-from stst.forms import UnitForm
+from stst.forms import UnitForm, why_not_compiled
 from stst.integrators import cdm_coefficients, stability_limit
 from stst.profiles import samples_per_step
 from stst.structure import Structure
@@ -54,28 +54,25 @@ def _unit_blocks(unit, count: float, T: float):
     Its force on the table, ``count·(row·x + da·a)``, may not depend on the table's displacement or
     velocity (the map carries the table's acceleration only).
     """
+    name = Described(type(unit).__name__)
     declared = getattr(unit, "specimen_form", None)
     if declared is None:
-        why = getattr(unit, "not_compiled_because", "not a linear model")
-        raise ParameterError(
-            "specimen", f"a linear specimen unit (one that declares specimen_form; {why})", unit
-        )
+        expected = f"a linear specimen unit (one that declares specimen_form; {why_not_compiled(unit)})"
+        raise ParameterError("specimen", expected, name)
     form = declared(T)
     if not isinstance(form, UnitForm):
         raise ParameterError(
-            "specimen", "a linear specimen unit (a nonlinear tank has no one-step map)", unit
+            "specimen", "a linear specimen unit (a nonlinear tank has no one-step map)", name
         )
     dd, dv, da = form.direct
     if dd != 0.0 or dv != 0.0:
         expected = (
             "a unit whose force has no term in the table's displacement or velocity (e.g. not grounded)"
         )
-        raise ParameterError("specimen", expected, unit)
+        raise ParameterError("specimen", expected, name)
     if any(form.amplitude_damping):
-        raise ParameterError("specimen", "no amplitude-dependent damping (it is not linear)", unit)
-    size = form.phi.shape[0]
-    phi = form.phi if size else np.zeros((0, 0))
-    return phi, form.g0, form.g1, -count * form.row, count * da
+        raise ParameterError("specimen", "no amplitude-dependent damping (it is not linear)", name)
+    return form.phi, form.g0, form.g1, -count * form.row, count * da
 
 
 def _compensation_weights(compensation) -> np.ndarray:
