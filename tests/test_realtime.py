@@ -224,7 +224,9 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
         # the same forces refuses the same step (the replay below)
         trip, ran = server.summary["trip"], server.summary["steps_done"]
         assert summary["status"] == "aborted" and summary["trip"]["reason"] == trip["reason"]
-        assert missed[:ran].any() and ran == sent - 1  # the offline loop itself stays inside the envelope
+        # the offline loop itself stays inside the envelope; the client may have sent a TARGET or two more
+        # before the TRIP reached it
+        assert missed[:ran].any() and ran < sent
         _ramp_checks(table.groups["fast"])
     else:  # every TARGET reached the server, in order: the whole test ran
         assert summary["status"] == "ok" and summary["steps_done"] == sent == steps, summary["trip"]
@@ -243,6 +245,8 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
         assert np.array_equal(own.groups["timing"][name].to_numpy(), timing[name], equal_nan=True), name
     fast = {name: table.groups["fast"][name].to_numpy() for name in table.groups["fast"].columns}
     done = slow.n_samples  # the client's steps: ``sent``, and the last knot when every step ran
+    if refused:  # the replay stops at the refused step, which the client integrated before the TRIP came
+        done = ran + 1
     rows = len(fast["step"]) if ran == steps else ran * N  # the server's samples of the steps it ran
 
     # up to the first missed step (all of them when none missed) the run is the offline loop's, every bit
@@ -264,8 +268,8 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
     else:
         assert replay.summary["status"] == "ok"
     fed = fed[:done]
-    assert np.array_equal(slow["interface_force"], fed)
-    assert np.array_equal(own.groups["slow"]["interface_force"].to_numpy(), fed)
+    assert np.array_equal(slow["interface_force"][:done], fed)
+    assert np.array_equal(own.groups["slow"]["interface_force"].to_numpy()[:done], fed)
     after_miss = np.concatenate([[False], missed])[:done]
     measured = replay["slow"]["interface_force"][:done]  # the force the table measured at each step
     assert np.array_equal(fed[~after_miss], measured[~after_miss])
@@ -273,7 +277,7 @@ def test_real_time_run_equals_the_offline_loop_to_the_last_bit(
     assert np.array_equal(fed[after_miss], np.array(expected, dtype=float))  # as the client substitutes
     for name in replay["slow"].signals:
         if name != "interface_force":
-            assert np.array_equal(slow[name], replay["slow"][name][:done]), name
+            assert np.array_equal(slow[name][:done], replay["slow"][name][:done]), name
     for name in replay["fast"].signals:  # after a trip, the ramp follows the steps the server ran
         reference = replay["fast"][name]
         assert len(fast[name]) == len(reference) if ran == steps else len(fast[name]) > rows, name
